@@ -1,0 +1,142 @@
+cmake_minimum_required(VERSION 3.25...4.4)
+project(mpsflow VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(MPS_ENABLE_CUDA "Build the CUDA backend (needs nvcc)" ON)
+option(MPS_ENABLE_OPENMP "Build the CPU path with OpenMP" ON)
+option(MPS_ENABLE_MPI "Build the Open MPI domain decomposition" ON)
+option(MPS_ENABLE_TESTS "Build the GoogleTest suites" ON)
+option(MPS_DOUBLE "Double precision particle data" OFF)
+
+# --- CUDA: optional language, on when nvcc is found -------------------------------
+set(MPS_HAVE_CUDA OFF)
+if(MPS_ENABLE_CUDA)
+  if(NOT CMAKE_CUDA_COMPILER AND EXISTS /usr/local/cuda/bin/nvcc)
+    set(CMAKE_CUDA_COMPILER /usr/local/cuda/bin/nvcc)
+  endif()
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES 90)
+    endif()
+    enable_language(CUDA)
+    set(CMAKE_CUDA_STANDARD 20)
+    set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+    find_package(CUDAToolkit REQUIRED)
+    set(MPS_HAVE_CUDA ON)
+  else()
+    message(STATUS "mpsflow: nvcc not found, CUDA backend disabled (MPS_ENABLE_CUDA)")
+  endif()
+endif()
+
+# --- OpenMP -------------------------------------------------------------------------
+set(MPS_HAVE_OPENMP OFF)
+if(MPS_ENABLE_OPENMP)
+  find_package(OpenMP)
+  if(OpenMP_CXX_FOUND)
+    set(MPS_HAVE_OPENMP ON)
+  else()
+    message(WARNING "mpsflow: OpenMP not found, CPU path runs on one thread (MPS_ENABLE_OPENMP)")
+  endif()
+endif()
+
+# --- HDF5 (C API; serial is enough: ranks gather to one writer) ---------------------
+find_package(HDF5 REQUIRED COMPONENTS C)
+
+# --- MPI ----------------------------------------------------------------------------
+set(MPS_HAVE_MPI OFF)
+if(MPS_ENABLE_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    set(MPS_HAVE_MPI ON)
+  else()
+    message(WARNING "mpsflow: MPI not found, multi-rank runs disabled (MPS_ENABLE_MPI)")
+  endif()
+endif()
+
+set(MPS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE MPS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT MPS_GIT_COMMIT)
+  set(MPS_GIT_COMMIT unknown)
+endif()
+
+# --- core library: physics, case files, CPU path, I/O -------------------------------
+file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
+     src/physics/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp src/run/*.cpp)
+add_library(mps_core STATIC ${MPS_CORE_SOURCES})
+target_include_directories(mps_core PUBLIC include PRIVATE src)
+target_compile_options(mps_core PRIVATE ${MPS_WARNINGS})
+target_link_libraries(mps_core PUBLIC HDF5::HDF5)
+target_compile_definitions(mps_core PUBLIC MPS_VERSION="${PROJECT_VERSION}"
+                                            MPS_GIT_COMMIT="${MPS_GIT_COMMIT}")
+if(MPS_DOUBLE)
+  target_compile_definitions(mps_core PUBLIC MPS_DOUBLE)
+endif()
+if(MPS_HAVE_OPENMP)
+  target_link_libraries(mps_core PUBLIC OpenMP::OpenMP_CXX)
+endif()
+find_package(Threads REQUIRED)
+target_link_libraries(mps_core PUBLIC Threads::Threads)
+
+# --- CUDA backend -------------------------------------------------------------------
+if(MPS_HAVE_CUDA)
+  file(GLOB MPS_CUDA_SOURCES CONFIGURE_DEPENDS cuda/*.cu cuda/*.cpp)
+  add_library(mps_cuda STATIC ${MPS_CUDA_SOURCES})
+  target_include_directories(mps_cuda PUBLIC include PRIVATE cuda src)
+  target_link_libraries(mps_cuda PUBLIC mps_core CUDA::cudart)
+  target_compile_options(mps_cuda PRIVATE
+    $<$<COMPILE_LANGUAGE:CUDA>:--expt-relaxed-constexpr -Xcompiler=-Wall,-Wextra --extended-lambda -lineinfo>
+    $<$<COMPILE_LANGUAGE:CXX>:${MPS_WARNINGS}>)
+  target_compile_definitions(mps_core PUBLIC MPS_HAVE_CUDA)
+endif()
+
+# --- MPI decomposition --------------------------------------------------------------
+if(MPS_HAVE_MPI)
+  file(GLOB MPS_MPI_SOURCES CONFIGURE_DEPENDS src/mpi/*.cpp)
+  if(MPS_MPI_SOURCES)
+    add_library(mps_mpi STATIC ${MPS_MPI_SOURCES})
+    target_include_directories(mps_mpi PUBLIC include PRIVATE src)
+    target_compile_options(mps_mpi PRIVATE ${MPS_WARNINGS})
+    target_link_libraries(mps_mpi PUBLIC mps_core MPI::MPI_CXX)
+    if(MPS_HAVE_CUDA)
+      target_link_libraries(mps_mpi PUBLIC mps_cuda)
+    endif()
+    target_compile_definitions(mps_mpi PUBLIC MPS_HAVE_MPI)
+  else()
+    set(MPS_HAVE_MPI OFF)
+  endif()
+endif()
+
+# --- the command-line program -------------------------------------------------------
+add_executable(mpsflow src/main.cpp)
+target_compile_options(mpsflow PRIVATE ${MPS_WARNINGS})
+target_link_libraries(mpsflow PRIVATE mps_core)
+if(MPS_HAVE_CUDA)
+  target_link_libraries(mpsflow PRIVATE mps_cuda)
+endif()
+if(MPS_HAVE_MPI)
+  target_link_libraries(mpsflow PRIVATE mps_mpi)
+endif()
+
+# --- benchmarks -----------------------------------------------------------------
+if(EXISTS ${CMAKE_SOURCE_DIR}/profiling/CMakeLists.txt)
+  add_subdirectory(profiling)
+endif()
+
+# --- tests --------------------------------------------------------------------------
+if(MPS_ENABLE_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+message(STATUS "mpsflow: CUDA=${MPS_HAVE_CUDA} OpenMP=${MPS_HAVE_OPENMP} MPI=${MPS_HAVE_MPI} "
+               "double=${MPS_DOUBLE}")

@@ -1,0 +1,38 @@
+// Case files: a small TOML subset that describes a run and generates its particles.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "mps/params.hpp"
+#include "mps/particles.hpp"
+
+namespace mps {
+
+// A bad case file or override. what() reads "FILE:LINE: key 'K': reason".
+class CaseError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Case {
+  std::string name;         // [case] name
+  std::string source_path;  // file it was read from ("<string>" for parse_case)
+  std::string text;         // the file's text, overrides appended as comments
+  PhysicsParams physics;
+  RunParams run;
+  ParticleSet particles;    // generated initial state, ids 0..N-1
+  double column_width = 0;  // dam-break column width a [m] (0 when no column), for diagnostics
+  double column_height = 0; // initial fluid height [m]
+  double wall_face_x = 0;   // x of the tank's inner wall face behind the column [m]
+  double floor_z = 0;       // height of the tank's inner floor face [m] (y in 2D)
+};
+
+// Reads, validates and generates a case. overrides are "key=value" strings with
+// dotted keys ("fluid.size=[0.1,0.1,0.2]", "physics.sound_speed=15").
+Case load_case(const std::string& path, const std::vector<std::string>& overrides = {});
+Case parse_case(const std::string& text, const std::string& path,
+                const std::vector<std::string>& overrides = {});
+
+}  // namespace mps

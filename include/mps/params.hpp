@@ -1,0 +1,50 @@
+// Physical and numerical parameters of a run, as read from a case file.
+#pragma once
+
+#include <array>
+#include <string>
+
+namespace mps {
+
+enum class Scheme {
+  kPFlow,     // seed paper: w = re/r + r/re - 2, (P_i + P_j) gradient
+  kTextbook,  // Koshizuka's textbook: w = re/r - 1, minimum-pressure gradient, collision
+};
+
+using Vec3d = std::array<double, 3>;
+
+struct PhysicsParams {
+  int dim = 3;
+  Scheme scheme = Scheme::kPFlow;
+  double l0 = 0.01;              // initial particle spacing [m]
+  double re_density = 2.1;       // influence radii, in units of l0
+  double re_gradient = 2.1;
+  double re_laplacian = 2.1;
+  double rho = 1000.0;           // fluid density [kg/m^3]
+  double nu = 1e-6;              // kinematic viscosity [m^2/s]
+  double sound_speed = 20.0;     // c [m/s]
+  Vec3d gravity = {0, 0, -9.81}; // [m/s^2]
+  bool clip_negative_pressure = true;
+  double restitution = 0.2;        // textbook collision: e
+  double collision_distance = 0.9; // textbook collision: in units of l0
+  // Time step: fixed when dt_fixed > 0, else min(cfl l0 / u_max, acoustic l0 / c, dt_max).
+  double dt_fixed = 0.0;
+  double cfl = 0.1;
+  double acoustic = 0.2;
+  double dt_max = 1e-3;
+  // Buckets are (largest radius) * (1 + bucket_skin) wide and rebuilt once per step;
+  // the CFL limit keeps every move within the step inside the skin.
+  double bucket_skin = 0.1;
+  Vec3d domain_min = {0, 0, 0};  // particles leaving this box become inactive
+  Vec3d domain_max = {0, 0, 0};
+};
+
+struct RunParams {
+  double end_time = 1.0;         // [s]
+  double output_interval = 0.02; // [s] of physical time between snapshots
+  long max_steps = -1;           // < 0: no limit
+};
+
+inline const char* to_string(Scheme s) { return s == Scheme::kPFlow ? "pflow" : "textbook"; }
+
+}  // namespace mps
