@@ -71,7 +71,7 @@ endif()
 
 # --- core library: physics, case files, CPU path, I/O -------------------------------
 file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
-     src/physics/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp src/run/*.cpp)
+     src/physics/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp)
 add_library(mps_core STATIC ${MPS_CORE_SOURCES})
 target_include_directories(mps_core PUBLIC include PRIVATE src)
 target_compile_options(mps_core PRIVATE ${MPS_WARNINGS})
@@ -90,6 +90,11 @@ target_link_libraries(mps_core PUBLIC Threads::Threads)
 # --- CUDA backend -------------------------------------------------------------------
 if(MPS_HAVE_CUDA)
   file(GLOB MPS_CUDA_SOURCES CONFIGURE_DEPENDS cuda/*.cu cuda/*.cpp)
+endif()
+if(MPS_HAVE_CUDA AND NOT MPS_CUDA_SOURCES)
+  set(MPS_HAVE_CUDA OFF)
+endif()
+if(MPS_HAVE_CUDA)
   add_library(mps_cuda STATIC ${MPS_CUDA_SOURCES})
   target_include_directories(mps_cuda PUBLIC include PRIVATE cuda src)
   target_link_libraries(mps_cuda PUBLIC mps_core CUDA::cudart)
@@ -116,16 +121,22 @@ if(MPS_HAVE_MPI)
   endif()
 endif()
 
-# --- the command-line program -------------------------------------------------------
-add_executable(mpsflow src/main.cpp)
-target_compile_options(mpsflow PRIVATE ${MPS_WARNINGS})
-target_link_libraries(mpsflow PRIVATE mps_core)
+# --- application layer: backend choice and the run driver ---------------------------
+file(GLOB MPS_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
+add_library(mps_app STATIC ${MPS_APP_SOURCES})
+target_include_directories(mps_app PUBLIC include src)
+target_compile_options(mps_app PRIVATE ${MPS_WARNINGS})
+target_link_libraries(mps_app PUBLIC mps_core)
 if(MPS_HAVE_CUDA)
-  target_link_libraries(mpsflow PRIVATE mps_cuda)
+  target_link_libraries(mps_app PUBLIC mps_cuda)
 endif()
 if(MPS_HAVE_MPI)
-  target_link_libraries(mpsflow PRIVATE mps_mpi)
+  target_link_libraries(mps_app PUBLIC mps_mpi)
 endif()
+
+add_executable(mpsflow src/main.cpp)
+target_compile_options(mpsflow PRIVATE ${MPS_WARNINGS})
+target_link_libraries(mpsflow PRIVATE mps_app)
 
 # --- benchmarks -----------------------------------------------------------------
 if(EXISTS ${CMAKE_SOURCE_DIR}/profiling/CMakeLists.txt)

@@ -22,11 +22,11 @@ struct Case {
   std::string text;         // the file's text, overrides appended as comments
   PhysicsParams physics;
   RunParams run;
-  ParticleSet particles;    // generated initial state, ids 0..N-1
-  double column_width = 0;  // dam-break column width a [m] (0 when no column), for diagnostics
-  double column_height = 0; // initial fluid height [m]
-  double wall_face_x = 0;   // x of the tank's inner wall face behind the column [m]
-  double floor_z = 0;       // height of the tank's inner floor face [m] (y in 2D)
+  ParticleSet particles;     // generated initial state, ids 0..N-1
+  double column_width = 0;   // dam-break column width a [m] (0 when no column), for diagnostics
+  double column_height = 0;  // initial fluid height [m]
+  double wall_face_x = 0;    // x of the tank's inner wall face behind the column [m]
+  double floor_z = 0;        // height of the tank's inner floor face [m] (y in 2D)
 };
 
 // Reads, validates and generates a case. overrides are "key=value" strings with

@@ -16,17 +16,17 @@ using Vec3d = std::array<double, 3>;
 struct PhysicsParams {
   int dim = 3;
   Scheme scheme = Scheme::kPFlow;
-  double l0 = 0.01;              // initial particle spacing [m]
-  double re_density = 2.1;       // influence radii, in units of l0
+  double l0 = 0.01;         // initial particle spacing [m]
+  double re_density = 2.1;  // influence radii, in units of l0
   double re_gradient = 2.1;
   double re_laplacian = 2.1;
-  double rho = 1000.0;           // fluid density [kg/m^3]
-  double nu = 1e-6;              // kinematic viscosity [m^2/s]
-  double sound_speed = 20.0;     // c [m/s]
-  Vec3d gravity = {0, 0, -9.81}; // [m/s^2]
+  double rho = 1000.0;            // fluid density [kg/m^3]
+  double nu = 1e-6;               // kinematic viscosity [m^2/s]
+  double sound_speed = 20.0;      // c [m/s]
+  Vec3d gravity = {0, 0, -9.81};  // [m/s^2]
   bool clip_negative_pressure = true;
-  double restitution = 0.2;        // textbook collision: e
-  double collision_distance = 0.9; // textbook collision: in units of l0
+  double restitution = 0.2;         // textbook collision: e
+  double collision_distance = 0.9;  // textbook collision: in units of l0
   // Time step: fixed when dt_fixed > 0, else min(cfl l0 / u_max, acoustic l0 / c, dt_max).
   double dt_fixed = 0.0;
   double cfl = 0.1;
@@ -40,11 +40,13 @@ struct PhysicsParams {
 };
 
 struct RunParams {
-  double end_time = 1.0;         // [s]
-  double output_interval = 0.02; // [s] of physical time between snapshots
-  long max_steps = -1;           // < 0: no limit
+  double end_time = 1.0;          // [s]
+  double output_interval = 0.02;  // [s] of physical time between snapshots
+  long max_steps = -1;            // < 0: no limit
 };
 
-inline const char* to_string(Scheme s) { return s == Scheme::kPFlow ? "pflow" : "textbook"; }
+inline const char* to_string(Scheme s) {
+  return s == Scheme::kPFlow ? "pflow" : "textbook";
+}
 
 }  // namespace mps

@@ -21,17 +21,27 @@ struct Vec3 {
   real x = 0, y = 0, z = 0;
 };
 
-MPS_HD Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-MPS_HD Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-MPS_HD Vec3 operator*(real s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
+MPS_HD Vec3 operator+(Vec3 a, Vec3 b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+MPS_HD Vec3 operator-(Vec3 a, Vec3 b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+MPS_HD Vec3 operator*(real s, Vec3 a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
 MPS_HD Vec3& operator+=(Vec3& a, Vec3 b) {
   a.x += b.x;
   a.y += b.y;
   a.z += b.z;
   return a;
 }
-MPS_HD real dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-MPS_HD real norm2(Vec3 a) { return dot(a, a); }
+MPS_HD real dot(Vec3 a, Vec3 b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+MPS_HD real norm2(Vec3 a) {
+  return dot(a, a);
+}
 
 // Particle kinds, stored as int8 in memory and in output files.
 enum ParticleType : std::int8_t {

@@ -1,0 +1,273 @@
+// The physics of every neighbour stage, written once for the CPU and GPU paths.
+//
+// A pair term T describes one stage "for each particle i, sum over neighbours j":
+//   T::Self / T::Other   what the stage reads of i and of a neighbour j (Other is what
+//                        a GPU block stages in shared memory);
+//   T::Acc               the per-particle accumulator;
+//   applies(i)           whether particle i takes part;
+//   self(i), other(j)    loads;  add(acc, s, o)  one pair;  finish(i, s, acc)  store.
+// add() skips pairs outside the radius and the particle itself (r = 0), so engines
+// need not compare indices.
+#pragma once
+
+#include <cmath>
+
+#include "mps/particle_view.hpp"
+#include "mps/real.hpp"
+
+namespace mps {
+
+MPS_HD real root(real x) {
+#if defined(__CUDA_ARCH__)
+  return sqrt(x);
+#else
+  return std::sqrt(x);
+#endif
+}
+
+// ---- weights -------------------------------------------------------------------------
+// The seed paper's density weight. Its extracted text prints re/r - r/re - 2, which is
+// negative inside the support; re/r + r/re - 2 vanishes at re and is the weakly
+// compressible MPS kernel of Shakibaeinia & Jin, so we take that as the paper's.
+struct PFlowWeights {
+  template <class T>
+  MPS_HD static T density(T r, T re) {
+    return re / r + r / re - T(2);
+  }
+  template <class T>
+  MPS_HD static T gradient(T r, T re) {
+    return re / r - r / re;
+  }
+  template <class T>
+  MPS_HD static T laplacian(T r, T re) {
+    return density(r, re);
+  }
+};
+
+// Koshizuka's textbook weight, one kernel for every operator.
+struct TextbookWeights {
+  template <class T>
+  MPS_HD static T density(T r, T re) {
+    return re / r - T(1);
+  }
+  template <class T>
+  MPS_HD static T gradient(T r, T re) {
+    return density(r, re);
+  }
+  template <class T>
+  MPS_HD static T laplacian(T r, T re) {
+    return density(r, re);
+  }
+};
+
+// Constants every stage needs, computed once per run.
+struct StageConstants {
+  int dim = 3;
+  real re_density = 0, re_gradient = 0, re_laplacian = 0;  // absolute [m]
+  real n0_density = 0, n0_gradient = 0, n0_laplacian = 0;
+  real lambda0 = 0;  // [m^2]
+  real rho = 1000, nu = 0, c = 0;
+  Vec3 gravity;
+  bool clip_negative_pressure = true;
+  real restitution = 0.2f, collision_distance = 0;  // absolute [m]
+};
+
+MPS_HD bool is_fluid(std::int8_t t) {
+  return t == kFluid;
+}
+MPS_HD bool is_active(std::int8_t t) {
+  return t != kInactive;
+}
+// Particles that carry velocity and pressure into the momentum stages.
+MPS_HD bool is_momentum_neighbour(std::int8_t t) {
+  return t == kFluid || t == kWall;
+}
+
+// Equation of state: P = c^2 rho (n - n0) / n0, clipped at zero where asked.
+MPS_HD real pressure_from_density(real n, const StageConstants& k) {
+  real p = k.c * k.c * k.rho * (n - k.n0_density) / k.n0_density;
+  return (k.clip_negative_pressure && p < real(0)) ? real(0) : p;
+}
+
+// ---- Proc 3: number density (+ pressure, fused: P_i depends only on n_i) --------------
+template <class W>
+struct NumberDensityTerm {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r;
+    std::int8_t type;
+  };
+  struct Other {
+    Vec3 r;
+    std::int8_t type;
+  };
+  using Acc = real;
+
+  MPS_HD bool applies(int i) const { return is_active(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.type[i]}; }
+  MPS_HD Other other(int j) const { return {p.pos[j], p.type[j]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    real r2 = norm2(o.r - s.r);
+    if (r2 == real(0) || r2 >= k.re_density * k.re_density || !is_active(o.type)) return;
+    acc += W::density(root(r2), k.re_density);
+  }
+  MPS_HD void finish(int i, const Self& s, Acc acc) const {
+    p.number_density[i] = acc;
+    p.pressure[i] = s.type == kDummy ? real(0) : pressure_from_density(acc, k);
+  }
+};
+
+// ---- Proc 1: viscosity Laplacian, result in accel ------------------------------------
+template <class W>
+struct ViscosityTerm {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r, u;
+  };
+  struct Other {
+    Vec3 r, u;
+    std::int8_t type;
+  };
+  using Acc = Vec3;
+
+  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i]}; }
+  MPS_HD Other other(int j) const { return {p.pos[j], p.vel[j], p.type[j]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    real r2 = norm2(o.r - s.r);
+    if (r2 == real(0) || r2 >= k.re_laplacian * k.re_laplacian || !is_momentum_neighbour(o.type))
+      return;
+    acc += W::laplacian(root(r2), k.re_laplacian) * (o.u - s.u);
+  }
+  MPS_HD void finish(int i, const Self&, Acc acc) const {
+    p.accel[i] = (k.nu * real(2 * k.dim) / (k.lambda0 * k.n0_laplacian)) * acc;
+  }
+};
+
+// ---- Proc 4 (paper): gradient with (P_i + P_j), accel = -grad P / rho ------------------
+struct PFlowGradientTerm {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r;
+    real pressure;
+  };
+  struct Other {
+    Vec3 r;
+    real pressure;
+    std::int8_t type;
+  };
+  using Acc = Vec3;
+
+  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
+  MPS_HD Other other(int j) const { return {p.pos[j], p.pressure[j], p.type[j]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    Vec3 d = o.r - s.r;
+    real r2 = norm2(d);
+    if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_momentum_neighbour(o.type))
+      return;
+    acc += ((s.pressure + o.pressure) * PFlowWeights::gradient(root(r2), k.re_gradient) / r2) * d;
+  }
+  MPS_HD void finish(int i, const Self&, Acc acc) const {
+    p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
+  }
+};
+
+// ---- textbook: minimum pressure among the neighbours (and itself) ----------------------
+struct MinPressureTerm {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r;
+    real pressure;
+  };
+  struct Other {
+    Vec3 r;
+    real pressure;
+    std::int8_t type;
+  };
+  struct Acc {
+    real value = real(3.0e38);
+  };
+
+  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
+  MPS_HD Other other(int j) const { return {p.pos[j], p.pressure[j], p.type[j]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    real r2 = norm2(o.r - s.r);
+    if (r2 >= k.re_gradient * k.re_gradient || !is_momentum_neighbour(o.type)) return;
+    if (o.pressure < acc.value) acc.value = o.pressure;
+  }
+  MPS_HD void finish(int i, const Self& s, Acc acc) const {
+    p.min_pressure[i] = acc.value < s.pressure ? acc.value : s.pressure;
+  }
+};
+
+// ---- textbook: gradient with the minimum pressure, accel = -grad P / rho --------------
+struct TextbookGradientTerm {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r;
+    real min_pressure;
+  };
+  struct Other {
+    Vec3 r;
+    real pressure;
+    std::int8_t type;
+  };
+  using Acc = Vec3;
+
+  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.min_pressure[i]}; }
+  MPS_HD Other other(int j) const { return {p.pos[j], p.pressure[j], p.type[j]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    Vec3 d = o.r - s.r;
+    real r2 = norm2(d);
+    if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_momentum_neighbour(o.type))
+      return;
+    acc +=
+        ((o.pressure - s.min_pressure) * TextbookWeights::gradient(root(r2), k.re_gradient) / r2) *
+        d;
+  }
+  MPS_HD void finish(int i, const Self&, Acc acc) const {
+    p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
+  }
+};
+
+// ---- textbook: collision of approaching pairs closer than collision_distance ----------
+// Jacobi style: every new velocity from the old ones; the result (the velocity after
+// collision) goes to accel and is applied by the caller. Equal masses for all types.
+struct CollisionTerm {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r, u;
+  };
+  struct Other {
+    Vec3 r, u;
+    std::int8_t type;
+  };
+  using Acc = Vec3;  // velocity change
+
+  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i]}; }
+  MPS_HD Other other(int j) const { return {p.pos[j], p.vel[j], p.type[j]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    Vec3 d = o.r - s.r;
+    real r2 = norm2(d);
+    if (r2 == real(0) || r2 >= k.collision_distance * k.collision_distance ||
+        !is_momentum_neighbour(o.type))
+      return;
+    real approach = dot(s.u - o.u, d);
+    if (approach <= real(0)) return;
+    // m_j / (m_i + m_j) = 1/2 for equal masses
+    acc += (-approach * (real(1) + k.restitution) * real(0.5) / r2) * d;
+  }
+  MPS_HD void finish(int i, const Self& s, Acc acc) const { p.accel[i] = s.u + acc; }
+};
+
+}  // namespace mps

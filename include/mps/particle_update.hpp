@@ -1,0 +1,42 @@
+// Per-particle updates between the neighbour stages, shared by the CPU and GPU paths.
+#pragma once
+
+#include "mps/bucket_grid.hpp"
+#include "mps/pair_terms.hpp"
+
+namespace mps {
+
+// Proc 1 + 2: u* = u + dt (viscosity + g), r* = r + dt u*  (fluid only).
+MPS_HD void predict(const ParticleView& p, int i, Vec3 gravity, real dt) {
+  if (!is_fluid(p.type[i])) return;
+  p.vel[i] += dt * (p.accel[i] + gravity);
+  p.pos[i] += dt * p.vel[i];
+}
+
+// Textbook collision: the velocity after collision (in accel) replaces u, and the
+// position moves by the velocity change times dt.
+MPS_HD void apply_collision(const ParticleView& p, int i, real dt) {
+  if (!is_fluid(p.type[i])) return;
+  p.pos[i] += dt * (p.accel[i] - p.vel[i]);
+  p.vel[i] = p.accel[i];
+}
+
+// Proc 5: u = u* - dt grad P / rho, r = r* + dt (u - u*) (accel = -grad P / rho).
+// A fluid particle that leaves the domain, or whose state is no longer finite,
+// becomes inactive.
+MPS_HD void correct(const ParticleView& p, int i, real dt, const GridGeometry& g) {
+  if (!is_fluid(p.type[i])) return;
+  p.vel[i] += dt * p.accel[i];
+  p.pos[i] += (dt * dt) * p.accel[i];
+  if (bucket_of(p.pos[i], g) < 0) p.type[i] = kInactive;
+}
+
+// Squared speed of a fluid particle (0 for others); +inf when its state is not finite,
+// so that a max-reduction reports the fault instead of dropping NaN.
+MPS_HD real fluid_speed2(const ParticleView& p, int i) {
+  if (!is_fluid(p.type[i])) return real(0);
+  const real s = norm2(p.vel[i]) + real(0) * norm2(p.pos[i]);
+  return s == s && s <= real(3.0e38) ? s : real(INFINITY);
+}
+
+}  // namespace mps

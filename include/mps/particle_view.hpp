@@ -1,0 +1,37 @@
+// Plain-pointer views of particle and bucket arrays: the same struct points at host
+// vectors on the CPU path and at device buffers on the GPU path.
+#pragma once
+
+#include <cstdint>
+
+#include "mps/real.hpp"
+
+namespace mps {
+
+struct ParticleView {
+  Vec3* pos = nullptr;
+  Vec3* vel = nullptr;
+  Vec3* accel = nullptr;  // scratch: per-particle result of a neighbour stage
+  real* pressure = nullptr;
+  real* number_density = nullptr;
+  real* min_pressure = nullptr;  // textbook scheme only
+  std::int8_t* type = nullptr;
+  int n = 0;
+};
+
+// The paper's bucket struct: its particle range after the sort by bucket, and its
+// neighbour buckets as bucket numbers (a linked list of indices, no pointers), -1 past
+// the grid edge. 2D grids use the first 9 entries.
+struct Bucket {
+  int first = 0;
+  int count = 0;
+  int neighbour[27];
+};
+
+struct BucketView {
+  const Bucket* buckets = nullptr;
+  int num_buckets = 0;
+  int stencil = 27;  // 27 in 3D, 9 in 2D
+};
+
+}  // namespace mps

@@ -1,0 +1,99 @@
+// The explicit MPS solver. This class is the CPU (OpenMP) reference path; the CUDA
+// backend derives from it and overrides the stages (HOOMD style).
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mps/bucket_grid.hpp"
+#include "mps/case.hpp"
+#include "mps/pair_terms.hpp"
+#include "mps/particles.hpp"
+
+namespace mps {
+
+enum class Schedule { kStatic, kDynamic, kGuided };
+enum class Backend { kCpu, kCuda };
+
+struct SolverOptions {
+  int threads = 0;  // 0: all OpenMP threads
+  Schedule schedule = Schedule::kDynamic;
+  int chunk = 1;
+  int block_size = 0;  // CUDA: 0 = the backend's default engine
+  std::string engine;  // CUDA: "" = default; "opt1", "opt2", ...
+};
+
+// Wall-clock seconds spent per stage since the last reset.
+enum Stage { kSort, kViscosity, kCollision, kDensity, kMinPressure, kGradient, kSpeed, kNumStages };
+const char* stage_name(int stage);
+
+class Solver {
+ public:
+  Solver(const Case& c, const SolverOptions& options);
+  virtual ~Solver() = default;
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  // One explicit MPS step (the paper's Proc 1 to Proc 6), then the next dt.
+  void step();
+  // Number density and pressure at the current positions (initial and output states).
+  void update_output_fields();
+  // The current state on the host, in the solver's (bucket) order.
+  virtual const ParticleSet& host_particles() { return particles_; }
+  // Replaces the state (restart); arrays of any order.
+  virtual void load_state(const ParticleSet& particles, double time, long step, double dt);
+
+  double time() const { return time_; }
+  long step_count() const { return step_; }
+  double dt() const { return dt_; }
+  // Largest fluid speed at the end of the last step (infinite if any is not finite).
+  double last_max_speed() const { return last_speed_; }
+  // Particles not inactive, as of the last sort by bucket.
+  long active_count() const { return active_; }
+  const StageConstants& constants() const { return k_; }
+  const BucketGrid& grid() const { return grid_; }
+  const PhysicsParams& params() const { return params_; }
+  const std::array<double, kNumStages>& stage_seconds() const { return stage_seconds_; }
+  void reset_stage_seconds() { stage_seconds_.fill(0); }
+  virtual std::string backend_name() const;
+
+ protected:
+  // Stages, in step order. Each acts on the particle arrays in place.
+  virtual void sort_by_bucket();
+  virtual void viscosity_and_predict();
+  virtual void collision();
+  virtual void density_and_pressure();
+  virtual void min_pressure();
+  virtual void gradient_and_correct();
+  virtual real max_fluid_speed();
+
+  double next_dt(real max_speed) const;
+  ParticleView view();
+
+  PhysicsParams params_;
+  SolverOptions options_;
+  StageConstants k_;
+  BucketGrid grid_;
+  ParticleSet particles_;
+  std::vector<Vec3> accel_;
+  std::vector<real> min_pressure_;
+  double time_ = 0;
+  long step_ = 0;
+  double dt_ = 0;
+  double last_speed_ = 0;
+  long active_ = 0;
+  std::array<double, kNumStages> stage_seconds_{};
+
+ private:
+  template <class Fn>
+  void timed(Stage s, Fn&& fn);
+  std::vector<int> sort_keys_, order_;
+};
+
+// The solver for a backend; throws std::runtime_error where it is not available
+// (no CUDA build, no GPU, not enough GPU memory).
+std::unique_ptr<Solver> make_solver(Backend backend, const Case& c, const SolverOptions& options);
+
+}  // namespace mps

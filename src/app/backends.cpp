@@ -1,0 +1,25 @@
+#include <stdexcept>
+
+#include "mps/cuda_backend.hpp"
+#include "mps/solver.hpp"
+
+namespace mps {
+
+#ifndef MPS_HAVE_CUDA
+int cuda_device_count() {
+  return 0;
+}
+std::string cuda_device_description() {
+  return "";
+}
+std::unique_ptr<Solver> make_cuda_solver(const Case&, const SolverOptions&) {
+  throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");
+}
+#endif
+
+std::unique_ptr<Solver> make_solver(Backend backend, const Case& c, const SolverOptions& options) {
+  if (backend == Backend::kCuda) return make_cuda_solver(c, options);
+  return std::make_unique<Solver>(c, options);
+}
+
+}  // namespace mps

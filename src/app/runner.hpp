@@ -1,0 +1,33 @@
+// The run driver behind `mpsflow run`: case, solver, output schedule, progress, log,
+// checkpoints and restart.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mps/solver.hpp"
+
+namespace mps {
+
+enum class BackendChoice { kAuto, kCpu, kCuda };
+
+struct RunOptions {
+  std::string case_path;
+  std::vector<std::string> overrides;
+  std::string out_dir;  // "" = out/<case name>
+  BackendChoice backend = BackendChoice::kAuto;
+  SolverOptions solver;
+  double end_time = -1;  // < 0: the case's
+  long max_steps = -1;   // < 0: no limit
+  bool quiet = false;
+  bool overwrite = false;
+  std::string restart;  // checkpoint to continue from
+  long checkpoint_every_steps = 0;
+  double checkpoint_every_minutes = 0;
+};
+
+// Runs a case to its end; returns the process exit code (0 success). Errors are printed
+// to stderr with the file, key and reason.
+int run_case(const RunOptions& options);
+
+}  // namespace mps

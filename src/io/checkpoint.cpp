@@ -1,0 +1,157 @@
+// Full-precision checkpoints: every particle field as stored plus the run state.
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "hdf5_handle.hpp"
+#include "mps/io.hpp"
+
+namespace mps {
+namespace {
+
+static_assert(sizeof(Vec3) == 3 * sizeof(real), "Vec3 must be three packed reals");
+
+constexpr int kFormatVersion = 1;
+
+std::string where(const std::string& path) {
+  return "checkpoint '" + path + "': ";
+}
+
+void write_string(hid_t file, const std::string& name, const std::string& text) {
+  h5::write_dataset<char>(file, name, text.data(), text.size());
+}
+
+std::string read_string(hid_t file, const std::string& name) {
+  const auto shape = h5::dataset_shape(file, name);
+  if (shape.size() != 1) throw IoError(name + " is not a 1-D text dataset");
+  std::string text(static_cast<std::size_t>(shape[0]), '\0');
+  h5::read_dataset<char>(file, name, text.data(), text.size());
+  return text;
+}
+
+void write_state(hid_t f, const CheckpointState& s) {
+  h5::write_attribute<int>(f, "mpsflow_checkpoint", kFormatVersion);
+  h5::write_attribute<int>(f, "real_bytes", static_cast<int>(sizeof(real)));
+  h5::write_attribute<std::int64_t>(f, "step", s.step);
+  h5::write_attribute<double>(f, "time", s.time);
+  h5::write_attribute<double>(f, "dt", s.dt);
+  h5::write_attribute<double>(f, "next_output_time", s.next_output_time);
+  h5::write_attribute<int>(f, "snapshot_index", s.snapshot_index);
+  h5::write_attribute<double>(f, "n0_density", s.n0_density);
+  h5::write_attribute<double>(f, "n0_gradient", s.n0_gradient);
+  h5::write_attribute<double>(f, "n0_laplacian", s.n0_laplacian);
+  h5::write_attribute<double>(f, "lambda0", s.lambda0);
+  write_string(f, "case_text", s.case_text);
+  write_string(f, "case_path", s.case_path);
+}
+
+void write_particles(hid_t f, const ParticleSet& p) {
+  const std::size_t n = p.size();
+  if (p.velocity.size() != n || p.pressure.size() != n || p.number_density.size() != n ||
+      p.type.size() != n || p.id.size() != n) {
+    throw IoError("particle arrays have different lengths");
+  }
+  h5::write_dataset<real>(f, "position", p.position.data(), n, 3);
+  h5::write_dataset<real>(f, "velocity", p.velocity.data(), n, 3);
+  h5::write_dataset<real>(f, "pressure", p.pressure.data(), n);
+  h5::write_dataset<real>(f, "number_density", p.number_density.data(), n);
+  h5::write_dataset<std::int8_t>(f, "type", p.type.data(), n);
+  h5::write_dataset<std::int64_t>(f, "id", p.id.data(), n);
+}
+
+// The marker and real size come first: a foreign file or another build's checkpoint
+// must be refused before any of its data is trusted.
+void check_format(hid_t f) {
+  if (H5Aexists(f, "mpsflow_checkpoint") <= 0) throw IoError("not an mpsflow checkpoint");
+  const int version = h5::read_attribute<int>(f, "mpsflow_checkpoint");
+  if (version != kFormatVersion) {
+    throw IoError("unsupported checkpoint format " + std::to_string(version));
+  }
+  const int bytes = h5::read_attribute<int>(f, "real_bytes");
+  if (bytes != static_cast<int>(sizeof(real))) {
+    throw IoError("written with " + std::to_string(bytes) + "-byte reals, this build uses " +
+                  std::to_string(sizeof(real)) + " (see MPS_DOUBLE)");
+  }
+}
+
+// Every particle dataset must describe the same N particles.
+std::size_t particle_count(hid_t f) {
+  const auto position = h5::dataset_shape(f, "position");
+  if (position.size() != 2 || position[1] != 3) throw IoError("position is not an N x 3 table");
+  const hsize_t n = position[0];
+  if (h5::dataset_shape(f, "velocity") != std::vector<hsize_t>{n, 3}) {
+    throw IoError("velocity does not match position's N x 3");
+  }
+  for (const char* name : {"pressure", "number_density", "type", "id"}) {
+    if (h5::dataset_shape(f, name) != std::vector<hsize_t>{n}) {
+      throw IoError(std::string(name) + " does not have position's length " + std::to_string(n));
+    }
+  }
+  return static_cast<std::size_t>(n);
+}
+
+void read_particles(hid_t f, ParticleSet& p) {
+  const std::size_t n = particle_count(f);
+  ParticleSet in;
+  in.resize(n);
+  h5::read_dataset<real>(f, "position", in.position.data(), 3 * n);
+  h5::read_dataset<real>(f, "velocity", in.velocity.data(), 3 * n);
+  h5::read_dataset<real>(f, "pressure", in.pressure.data(), n);
+  h5::read_dataset<real>(f, "number_density", in.number_density.data(), n);
+  h5::read_dataset<std::int8_t>(f, "type", in.type.data(), n);
+  h5::read_dataset<std::int64_t>(f, "id", in.id.data(), n);
+  p = std::move(in);
+}
+
+CheckpointState read_state(hid_t f) {
+  CheckpointState s;
+  s.step = static_cast<long>(h5::read_attribute<std::int64_t>(f, "step"));
+  s.time = h5::read_attribute<double>(f, "time");
+  s.dt = h5::read_attribute<double>(f, "dt");
+  s.next_output_time = h5::read_attribute<double>(f, "next_output_time");
+  s.snapshot_index = h5::read_attribute<int>(f, "snapshot_index");
+  s.n0_density = h5::read_attribute<double>(f, "n0_density");
+  s.n0_gradient = h5::read_attribute<double>(f, "n0_gradient");
+  s.n0_laplacian = h5::read_attribute<double>(f, "n0_laplacian");
+  s.lambda0 = h5::read_attribute<double>(f, "lambda0");
+  s.case_text = read_string(f, "case_text");
+  s.case_path = read_string(f, "case_path");
+  return s;
+}
+
+}  // namespace
+
+void write_checkpoint(const std::string& path, const ParticleSet& particles,
+                      const CheckpointState& state) {
+  h5::silence_errors();
+  const std::string tmp = path + ".tmp";
+  try {
+    h5::Handle file = h5::create_file(tmp);
+    write_state(file.get(), state);
+    write_particles(file.get(), particles);
+    file.close("the file");
+    h5::commit_file(tmp, path);
+  } catch (const IoError& e) {
+    h5::discard_file(tmp);
+    throw IoError(where(path) + e.what());
+  }
+}
+
+void read_checkpoint(const std::string& path, ParticleSet& particles, CheckpointState& state) {
+  h5::silence_errors();
+  try {
+    const h5::Handle file = h5::open_file(path);
+    check_format(file.get());
+    // Read into temporaries so a failure leaves the caller's objects untouched.
+    CheckpointState s = read_state(file.get());
+    ParticleSet p;
+    read_particles(file.get(), p);
+    state = std::move(s);
+    particles = std::move(p);
+  } catch (const IoError& e) {
+    throw IoError(where(path) + e.what());
+  }
+}
+
+}  // namespace mps

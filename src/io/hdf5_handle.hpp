@@ -1,0 +1,187 @@
+// Small RAII and checked-call helpers over the HDF5 C API, private to src/io.
+// Every helper throws IoError with a bare reason; callers prefix the file name.
+#pragma once
+
+#include <hdf5.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "mps/io.hpp"
+
+namespace mps::h5 {
+
+// Owns one HDF5 identifier and releases it with the matching H5?close function.
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  Handle(Handle&& other) noexcept : id_(other.id_), closer_(other.closer_) { other.id_ = -1; }
+  Handle& operator=(Handle&& other) noexcept {
+    if (this != &other) {
+      release();
+      id_ = other.id_;
+      closer_ = other.closer_;
+      other.id_ = -1;
+    }
+    return *this;
+  }
+  ~Handle() { release(); }
+
+  hid_t get() const { return id_; }
+
+  // Explicit close for the write path, where a failing close means lost data.
+  void close(const std::string& what) {
+    const herr_t status = release();
+    if (status < 0) throw IoError("cannot close " + what);
+  }
+
+ private:
+  herr_t release() {
+    herr_t status = 0;
+    if (id_ >= 0) status = closer_(id_);
+    id_ = -1;
+    return status;
+  }
+  hid_t id_ = -1;
+  Closer closer_ = nullptr;
+};
+
+// HDF5 prints its own error stack by default; users should see only our messages.
+inline void silence_errors() {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+}
+
+template <class T>
+hid_t native_type();
+template <>
+inline hid_t native_type<float>() {
+  return H5T_NATIVE_FLOAT;
+}
+template <>
+inline hid_t native_type<double>() {
+  return H5T_NATIVE_DOUBLE;
+}
+template <>
+inline hid_t native_type<int>() {
+  return H5T_NATIVE_INT;
+}
+template <>
+inline hid_t native_type<char>() {
+  return H5T_NATIVE_CHAR;
+}
+template <>
+inline hid_t native_type<std::int8_t>() {
+  return H5T_NATIVE_INT8;
+}
+template <>
+inline hid_t native_type<std::int64_t>() {
+  return H5T_NATIVE_INT64;
+}
+
+inline Handle checked(hid_t id, Handle::Closer closer, const std::string& what) {
+  if (id < 0) throw IoError(what);
+  return Handle(id, closer);
+}
+
+inline Handle create_file(const std::string& path) {
+  return checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+                 "cannot create the file");
+}
+
+inline Handle open_file(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw IoError("no such file");
+  if (H5Fis_hdf5(path.c_str()) <= 0) throw IoError("not an HDF5 file");
+  return checked(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+                 "cannot open the file (truncated or damaged)");
+}
+
+// Writes a rows x cols array (cols == 0: a 1-D array of rows) from contiguous memory.
+template <class T>
+void write_dataset(hid_t file, const std::string& name, const void* data, std::size_t rows,
+                   std::size_t cols = 0) {
+  const hsize_t dims[2] = {rows, cols};
+  const int rank = cols == 0 ? 1 : 2;
+  const Handle space =
+      checked(H5Screate_simple(rank, dims, nullptr), H5Sclose, "cannot create space for " + name);
+  const Handle set = checked(H5Dcreate2(file, name.c_str(), native_type<T>(), space.get(),
+                                        H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                             H5Dclose, "cannot create dataset " + name);
+  // An empty selection needs no buffer; skipping avoids passing a null pointer.
+  if (rows * (cols == 0 ? 1 : cols) == 0) return;
+  if (H5Dwrite(set.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
+    throw IoError("cannot write dataset " + name);
+  }
+}
+
+inline Handle open_dataset(hid_t file, const std::string& name) {
+  if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) throw IoError("no dataset " + name);
+  return checked(H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose,
+                 "cannot open dataset " + name);
+}
+
+inline std::vector<hsize_t> dataset_shape(hid_t file, const std::string& name) {
+  const Handle set = open_dataset(file, name);
+  const Handle space = checked(H5Dget_space(set.get()), H5Sclose, "no space for " + name);
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) throw IoError("cannot read the shape of " + name);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0) {
+    throw IoError("cannot read the shape of " + name);
+  }
+  return dims;
+}
+
+// Reads a whole dataset into memory the caller sized from dataset_shape().
+template <class T>
+void read_dataset(hid_t file, const std::string& name, void* data, std::size_t count) {
+  const Handle set = open_dataset(file, name);
+  if (count == 0) return;
+  if (H5Dread(set.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
+    throw IoError("cannot read dataset " + name);
+  }
+}
+
+template <class T>
+void write_attribute(hid_t object, const std::string& name, T value) {
+  const Handle space = checked(H5Screate(H5S_SCALAR), H5Sclose, "cannot create space for " + name);
+  const Handle attr = checked(
+      H5Acreate2(object, name.c_str(), native_type<T>(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
+      H5Aclose, "cannot create attribute " + name);
+  if (H5Awrite(attr.get(), native_type<T>(), &value) < 0) {
+    throw IoError("cannot write attribute " + name);
+  }
+}
+
+template <class T>
+T read_attribute(hid_t object, const std::string& name) {
+  if (H5Aexists(object, name.c_str()) <= 0) throw IoError("no attribute " + name);
+  const Handle attr = checked(H5Aopen(object, name.c_str(), H5P_DEFAULT), H5Aclose,
+                              "cannot open attribute " + name);
+  T value{};
+  if (H5Aread(attr.get(), native_type<T>(), &value) < 0) {
+    throw IoError("cannot read attribute " + name);
+  }
+  return value;
+}
+
+// Moves a finished temporary file onto its final name; the old file stays intact until then.
+inline void commit_file(const std::string& tmp, const std::string& path) {
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw IoError("cannot rename " + tmp + ": " + ec.message());
+}
+
+// Removes a half-written temporary file when writing failed, keeping the folder clean.
+inline void discard_file(const std::string& tmp) {
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+}
+
+}  // namespace mps::h5

@@ -1,0 +1,164 @@
+// SnapshotWriter: one HDF5 file per snapshot plus an XDMF temporal index for ParaView.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <utility>
+
+#include "hdf5_handle.hpp"
+#include "mps/io.hpp"
+
+namespace mps {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Vec3 arrays are written as N x 3 tables straight from memory.
+static_assert(sizeof(Vec3) == 3 * sizeof(real), "Vec3 must be three packed reals");
+
+std::string snapshot_name(int index) {
+  char name[32];
+  std::snprintf(name, sizeof name, "snap_%06d.h5", index);
+  return name;
+}
+
+void check_sizes(const ParticleSet& p) {
+  const std::size_t n = p.size();
+  if (p.velocity.size() != n || p.pressure.size() != n || p.number_density.size() != n ||
+      p.type.size() != n || p.id.size() != n) {
+    throw IoError("particle arrays have different lengths");
+  }
+}
+
+void write_snapshot_file(const std::string& path, const ParticleSet& p, const SnapshotInfo& info,
+                         int dim) {
+  h5::Handle file = h5::create_file(path);
+  const hid_t f = file.get();
+  const std::size_t n = p.size();
+  h5::write_dataset<real>(f, "position", p.position.data(), n, 3);
+  h5::write_dataset<real>(f, "velocity", p.velocity.data(), n, 3);
+  h5::write_dataset<real>(f, "pressure", p.pressure.data(), n);
+  h5::write_dataset<real>(f, "number_density", p.number_density.data(), n);
+  h5::write_dataset<std::int8_t>(f, "type", p.type.data(), n);
+  h5::write_dataset<std::int64_t>(f, "id", p.id.data(), n);
+  h5::write_attribute<double>(f, "time", info.time);
+  h5::write_attribute<std::int64_t>(f, "step", info.step);
+  h5::write_attribute<double>(f, "dt", info.dt);
+  h5::write_attribute<int>(f, "dim", dim);
+  file.close("the file");
+}
+
+std::string format_time(double t) {
+  std::ostringstream s;
+  s.precision(std::numeric_limits<double>::max_digits10);
+  s << t;
+  return s.str();
+}
+
+// One <DataItem> pointing into a snapshot file; dims is "N" or "N 3".
+void data_item(std::ostream& out, const std::string& file, const std::string& set,
+               const std::string& dims, const char* number_type, std::size_t precision) {
+  out << "          <DataItem Dimensions=\"" << dims << "\" NumberType=\"" << number_type
+      << "\" Precision=\"" << precision << "\" Format=\"HDF\">" << file << ":/" << set
+      << "</DataItem>\n";
+}
+
+void attribute(std::ostream& out, const std::string& file, const std::string& set, const char* kind,
+               const std::string& dims, const char* number_type, std::size_t precision) {
+  out << "        <Attribute Name=\"" << set << "\" AttributeType=\"" << kind
+      << "\" Center=\"Node\">\n";
+  data_item(out, file, set, dims, number_type, precision);
+  out << "        </Attribute>\n";
+}
+
+void grid(std::ostream& out, const std::string& file, double time, std::size_t n) {
+  const std::string scalar = std::to_string(n);
+  const std::string vector = scalar + " 3";
+  out << "      <Grid Name=\"" << file << "\" GridType=\"Uniform\">\n"
+      << "        <Time Value=\"" << format_time(time) << "\"/>\n"
+      << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
+      << "\" NodesPerElement=\"1\"/>\n"
+      << "        <Geometry GeometryType=\"XYZ\">\n";
+  data_item(out, file, "position", vector, "Float", sizeof(real));
+  out << "        </Geometry>\n";
+  attribute(out, file, "velocity", "Vector", vector, "Float", sizeof(real));
+  attribute(out, file, "pressure", "Scalar", scalar, "Float", sizeof(real));
+  attribute(out, file, "number_density", "Scalar", scalar, "Float", sizeof(real));
+  attribute(out, file, "type", "Scalar", scalar, "Char", 1);
+  attribute(out, file, "id", "Scalar", scalar, "Int", 8);
+  out << "      </Grid>\n";
+}
+
+}  // namespace
+
+SnapshotWriter::SnapshotWriter(std::string out_dir, int dim, int first_index)
+    : dir_(std::move(out_dir)), dim_(dim), index_(first_index) {
+  h5::silence_errors();
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec) throw IoError("output folder '" + dir_ + "': " + ec.message());
+  // A restarted run keeps the earlier snapshots in the index; missing ones were
+  // deleted on purpose (e.g. to save space) and are simply left out.
+  for (int i = 0; i < first_index; ++i) {
+    const std::string file = snapshot_name(i);
+    const std::string path = (fs::path(dir_) / file).string();
+    if (!fs::exists(path)) continue;
+    try {
+      const h5::Handle h = h5::open_file(path);
+      const double time = h5::read_attribute<double>(h.get(), "time");
+      const auto shape = h5::dataset_shape(h.get(), "position");
+      if (shape.size() != 2) throw IoError("position is not an N x 3 table");
+      entries_.push_back({file, time, static_cast<std::size_t>(shape[0])});
+    } catch (const IoError& e) {
+      throw IoError("snapshot '" + path + "': " + e.what());
+    }
+  }
+}
+
+std::string SnapshotWriter::write(const ParticleSet& particles, const SnapshotInfo& info) {
+  const std::string file = snapshot_name(index_);
+  const std::string path = (fs::path(dir_) / file).string();
+  const std::string tmp = path + ".tmp";
+  try {
+    check_sizes(particles);
+    write_snapshot_file(tmp, particles, info, dim_);
+    h5::commit_file(tmp, path);
+  } catch (const IoError& e) {
+    h5::discard_file(tmp);
+    throw IoError("snapshot '" + path + "': " + e.what());
+  }
+  entries_.push_back({file, info.time, particles.size()});
+  ++index_;
+  write_xdmf();
+  return path;
+}
+
+void SnapshotWriter::write_xdmf() const {
+  const std::string path = (fs::path(dir_) / "particles.xmf").string();
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << "<?xml version=\"1.0\" ?>\n"
+        << "<Xdmf Version=\"3.0\">\n"
+        << "  <Domain>\n"
+        << "    <Grid Name=\"particles\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    for (const Entry& e : entries_) grid(out, e.file, e.time, e.n);
+    out << "    </Grid>\n"
+        << "  </Domain>\n"
+        << "</Xdmf>\n";
+    out.close();
+    if (!out) {
+      h5::discard_file(tmp);
+      throw IoError("xdmf '" + path + "': cannot write");
+    }
+  }
+  try {
+    h5::commit_file(tmp, path);
+  } catch (const IoError& e) {
+    h5::discard_file(tmp);
+    throw IoError("xdmf '" + path + "': " + e.what());
+  }
+}
+
+}  // namespace mps

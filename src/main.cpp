@@ -1,0 +1,143 @@
+// mpsflow command line: `mpsflow run CASE [options]`.
+#include <cstdlib>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "app/runner.hpp"
+
+namespace {
+
+const char* kUsage = R"(usage: mpsflow run CASE [options]
+       mpsflow run --restart CHECKPOINT [options]
+
+options:
+  --out DIR                 output folder (default out/<case name>)
+  --backend auto|cpu|cuda   default auto: cuda when a GPU is present, else cpu
+  --threads N               OpenMP threads of the CPU path (default: all)
+  --schedule dynamic|static|guided[,CHUNK]   OpenMP schedule of loop-1 (default dynamic,1)
+  --engine NAME             CUDA neighbour engine (opt1, opt2, ...; default: fastest)
+  --block-size N            CUDA block size of opt2 (16, 32, 64, 128)
+  --end-time T              physical end time [s] (default: the case's time.end)
+  --steps N                 stop after N steps
+  --set key=value           override a case key (repeatable), e.g. --set physics.sound_speed=15
+  --checkpoint-every N[m]   checkpoint every N steps, or every N minutes with the suffix m
+  --restart FILE            continue from a checkpoint
+  --overwrite               replace the run already in the output folder
+  --quiet                   no summary or progress
+)";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+long to_long(const std::string& flag, const std::string& v) {
+  std::size_t used = 0;
+  long x = 0;
+  try {
+    x = std::stol(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != v.size() || v.empty())
+    throw UsageError(flag + " expects an integer, got '" + v + "'");
+  return x;
+}
+
+double to_double(const std::string& flag, const std::string& v) {
+  std::size_t used = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != v.size() || v.empty()) throw UsageError(flag + " expects a number, got '" + v + "'");
+  return x;
+}
+
+mps::Schedule parse_schedule(const std::string& v, int& chunk) {
+  const std::size_t comma = v.find(',');
+  const std::string kind = v.substr(0, comma);
+  if (comma != std::string::npos) chunk = int(to_long("--schedule", v.substr(comma + 1)));
+  if (kind == "dynamic") return mps::Schedule::kDynamic;
+  if (kind == "static") return mps::Schedule::kStatic;
+  if (kind == "guided") return mps::Schedule::kGuided;
+  throw UsageError("--schedule expects dynamic, static or guided, got '" + v + "'");
+}
+
+mps::RunOptions parse_run(const std::vector<std::string>& args) {
+  mps::RunOptions o;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
+      return args[++i];
+    };
+    if (a == "--out")
+      o.out_dir = value();
+    else if (a == "--backend") {
+      const std::string v = value();
+      if (v == "auto")
+        o.backend = mps::BackendChoice::kAuto;
+      else if (v == "cpu")
+        o.backend = mps::BackendChoice::kCpu;
+      else if (v == "cuda")
+        o.backend = mps::BackendChoice::kCuda;
+      else
+        throw UsageError("--backend expects auto, cpu or cuda, got '" + v + "'");
+    } else if (a == "--threads") {
+      o.solver.threads = int(to_long(a, value()));
+      if (o.solver.threads < 1) throw UsageError("--threads must be >= 1");
+    } else if (a == "--schedule")
+      o.solver.schedule = parse_schedule(value(), o.solver.chunk);
+    else if (a == "--engine")
+      o.solver.engine = value();
+    else if (a == "--block-size")
+      o.solver.block_size = int(to_long(a, value()));
+    else if (a == "--end-time")
+      o.end_time = to_double(a, value());
+    else if (a == "--steps")
+      o.max_steps = to_long(a, value());
+    else if (a == "--set")
+      o.overrides.push_back(value());
+    else if (a == "--checkpoint-every") {
+      std::string v = value();
+      if (!v.empty() && v.back() == 'm')
+        o.checkpoint_every_minutes = to_double(a, v.substr(0, v.size() - 1));
+      else
+        o.checkpoint_every_steps = to_long(a, v);
+    } else if (a == "--restart")
+      o.restart = value();
+    else if (a == "--overwrite")
+      o.overwrite = true;
+    else if (a == "--quiet")
+      o.quiet = true;
+    else if (a.rfind("--", 0) == 0)
+      throw UsageError("unknown option '" + a + "'");
+    else if (o.case_path.empty())
+      o.case_path = a;
+    else
+      throw UsageError("unexpected argument '" + a + "'");
+  }
+  if (o.case_path.empty() && o.restart.empty()) throw UsageError("run needs a CASE file");
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    std::cout << kUsage;
+    return args.empty() ? 1 : 0;
+  }
+  try {
+    if (args[0] == "run") return mps::run_case(parse_run({args.begin() + 1, args.end()}));
+    throw UsageError("unknown command '" + args[0] + "'");
+  } catch (const UsageError& e) {
+    std::cerr << "mpsflow: " << e.what() << "\n\n" << kUsage;
+    return 1;
+  }
+}

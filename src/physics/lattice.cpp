@@ -1,0 +1,70 @@
+#include "mps/lattice.hpp"
+
+#include <cmath>
+
+namespace mps {
+namespace {
+
+template <class W>
+double weight(WeightRole role, double r, double re) {
+  switch (role) {
+    case WeightRole::kDensity:
+      return W::density(r, re);
+    case WeightRole::kGradient:
+      return W::gradient(r, re);
+    case WeightRole::kLaplacian:
+      return W::laplacian(r, re);
+  }
+  return 0;
+}
+
+template <class W>
+LatticeSums sum_lattice(int dim, double re, WeightRole role) {
+  LatticeSums s;
+  const int reach = static_cast<int>(std::ceil(re));
+  const int kz = dim == 3 ? reach : 0;
+  double r2w = 0;
+  for (int i = -reach; i <= reach; ++i)
+    for (int j = -reach; j <= reach; ++j)
+      for (int k = -kz; k <= kz; ++k) {
+        const double r = std::sqrt(double(i * i + j * j + k * k));
+        if (r == 0 || r >= re) continue;
+        const double w = weight<W>(role, r, re);
+        s.n0 += w;
+        r2w += r * r * w;
+        ++s.neighbours;
+      }
+  s.lambda0_over_l0sq = r2w / s.n0;
+  return s;
+}
+
+}  // namespace
+
+LatticeSums lattice_sums(int dim, double re_over_l0, Scheme scheme, WeightRole role) {
+  return scheme == Scheme::kPFlow ? sum_lattice<PFlowWeights>(dim, re_over_l0, role)
+                                  : sum_lattice<TextbookWeights>(dim, re_over_l0, role);
+}
+
+StageConstants make_stage_constants(const PhysicsParams& p) {
+  StageConstants k;
+  const double l0 = p.l0;
+  k.dim = p.dim;
+  k.re_density = real(p.re_density * l0);
+  k.re_gradient = real(p.re_gradient * l0);
+  k.re_laplacian = real(p.re_laplacian * l0);
+  k.n0_density = real(lattice_sums(p.dim, p.re_density, p.scheme, WeightRole::kDensity).n0);
+  k.n0_gradient = real(lattice_sums(p.dim, p.re_gradient, p.scheme, WeightRole::kGradient).n0);
+  const LatticeSums lap = lattice_sums(p.dim, p.re_laplacian, p.scheme, WeightRole::kLaplacian);
+  k.n0_laplacian = real(lap.n0);
+  k.lambda0 = real(lap.lambda0_over_l0sq * l0 * l0);
+  k.rho = real(p.rho);
+  k.nu = real(p.nu);
+  k.c = real(p.sound_speed);
+  k.gravity = {real(p.gravity[0]), real(p.gravity[1]), real(p.gravity[2])};
+  k.clip_negative_pressure = p.clip_negative_pressure;
+  k.restitution = real(p.restitution);
+  k.collision_distance = real(p.collision_distance * l0);
+  return k;
+}
+
+}  // namespace mps
