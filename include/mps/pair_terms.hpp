@@ -25,6 +25,16 @@ MPS_HD real root(real x) {
 #endif
 }
 
+// Accumulators combine when an engine splits one particle's sum over several lanes.
+struct MinAcc {
+  real value = real(3.0e38);
+};
+MPS_HD void combine(real& a, real b) { a += b; }
+MPS_HD void combine(Vec3& a, Vec3 b) { a += b; }
+MPS_HD void combine(MinAcc& a, MinAcc b) {
+  if (b.value < a.value) a.value = b.value;
+}
+
 // ---- weights -------------------------------------------------------------------------
 // The seed paper's density weight. Its extracted text prints re/r - r/re - 2, which is
 // negative inside the support; re/r + r/re - 2 vanishes at re and is the weakly
@@ -189,9 +199,7 @@ struct MinPressureTerm {
     real pressure;
     std::int8_t type;
   };
-  struct Acc {
-    real value = real(3.0e38);
-  };
+  using Acc = MinAcc;
 
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }

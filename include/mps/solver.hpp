@@ -42,6 +42,15 @@ class Solver {
   void update_output_fields();
   // The current state on the host, in the solver's (bucket) order.
   virtual const ParticleSet& host_particles() { return particles_; }
+  // Test and benchmark hooks. sort() re-orders the particles by bucket; neighbour_pass()
+  // runs one neighbour stage alone on the current state and leaves its raw result in
+  // accel (viscosity: the Laplacian term; collision: the velocity after collision;
+  // gradient: -grad P / rho), number_density + pressure, or min_pressure.
+  void sort() { sort_by_bucket(); }
+  virtual void neighbour_pass(Stage stage);
+  virtual const std::vector<Vec3>& host_accel() { return accel_; }
+  virtual const std::vector<real>& host_min_pressure() { return min_pressure_; }
+
   // Replaces the state (restart); arrays of any order.
   virtual void load_state(const ParticleSet& particles, double time, long step, double dt);
 
