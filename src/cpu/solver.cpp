@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -177,39 +178,45 @@ void Solver::sort_by_bucket() {
   apply_order(particles_.id, order_);
 }
 
-void Solver::viscosity_and_predict() {
+void Solver::neighbour_pass(Stage stage) {
   const ParticleView p = view();
+  const BucketView g = grid_.view();
   with_weights(params_.scheme, [&](auto w) {
-    run_bucket_loop(ViscosityTerm<decltype(w)>{p, k_}, grid_.view());
+    using W = decltype(w);
+    switch (stage) {
+      case kViscosity: return run_bucket_loop(ViscosityTerm<W>{p, k_}, g);
+      case kCollision: return run_bucket_loop(CollisionTerm{p, k_}, g);
+      case kDensity: return run_bucket_loop(NumberDensityTerm<W>{p, k_}, g);
+      case kMinPressure: return run_bucket_loop(MinPressureTerm{p, k_}, g);
+      case kGradient:
+        if (params_.scheme == Scheme::kPFlow) return run_bucket_loop(PFlowGradientTerm{p, k_}, g);
+        return run_bucket_loop(TextbookGradientTerm{p, k_}, g);
+      default: throw std::invalid_argument("neighbour_pass: not a neighbour stage");
+    }
   });
+}
+
+void Solver::viscosity_and_predict() {
+  neighbour_pass(kViscosity);
+  const ParticleView p = view();
   const real dt = real(dt_);
   for_each_particle(p.n, [&](int i) { predict(p, i, k_.gravity, dt); });
 }
 
 void Solver::collision() {
+  neighbour_pass(kCollision);
   const ParticleView p = view();
-  run_bucket_loop(CollisionTerm{p, k_}, grid_.view());
   const real dt = real(dt_);
   for_each_particle(p.n, [&](int i) { apply_collision(p, i, dt); });
 }
 
-void Solver::density_and_pressure() {
-  const ParticleView p = view();
-  with_weights(params_.scheme, [&](auto w) {
-    run_bucket_loop(NumberDensityTerm<decltype(w)>{p, k_}, grid_.view());
-  });
-}
+void Solver::density_and_pressure() { neighbour_pass(kDensity); }
 
-void Solver::min_pressure() {
-  run_bucket_loop(MinPressureTerm{view(), k_}, grid_.view());
-}
+void Solver::min_pressure() { neighbour_pass(kMinPressure); }
 
 void Solver::gradient_and_correct() {
+  neighbour_pass(kGradient);
   const ParticleView p = view();
-  if (params_.scheme == Scheme::kPFlow)
-    run_bucket_loop(PFlowGradientTerm{p, k_}, grid_.view());
-  else
-    run_bucket_loop(TextbookGradientTerm{p, k_}, grid_.view());
   const real dt = real(dt_);
   const GridGeometry& g = grid_.geometry();
   for_each_particle(p.n, [&](int i) { correct(p, i, dt, g); });

@@ -1,0 +1,18 @@
+// Textbook collision step: velocity after collision, then the position correction.
+#include "mps/particle_update.hpp"
+#include "per_particle.cuh"
+#include "stages.hpp"
+
+namespace mps::cuda {
+
+void launch_collision(const StageArgs& a) {
+  launch_engine(CollisionTerm{a.p, a.k}, a.g, a.cfg, a.stream, "collision");
+}
+
+void launch_apply_collision(const StageArgs& a, const double* d_dt) {
+  const ParticleView p = a.p;
+  launch_per_particle(p.n, a.stream, "apply collision",
+                      [=] __device__(int i) { apply_collision(p, i, real(*d_dt)); });
+}
+
+}  // namespace mps::cuda

@@ -1,0 +1,263 @@
+#include "cuda_solver.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+#include "mps/cuda_backend.hpp"
+#include "per_particle.cuh"
+
+namespace mps {
+
+int cuda_device_count() {
+  int n = 0;
+  if (cudaGetDeviceCount(&n) != cudaSuccess) {
+    cudaGetLastError();  // clear the sticky "no device" error
+    return 0;
+  }
+  return n;
+}
+
+std::string cuda_device_description() {
+  if (cuda_device_count() == 0) return "";
+  int dev = 0;
+  cudaDeviceProp prop{};
+  MPS_CUDA_CHECK(cudaGetDevice(&dev));
+  MPS_CUDA_CHECK(cudaGetDeviceProperties(&prop, dev));
+  std::ostringstream s;
+  s << prop.name << ", " << prop.multiProcessorCount << " SMs, "
+    << double(prop.totalGlobalMem) / (1 << 30) << " GiB, compute capability " << prop.major << "."
+    << prop.minor;
+  return s.str();
+}
+
+std::unique_ptr<Solver> make_cuda_solver(const Case& c, const SolverOptions& options) {
+  return std::make_unique<cuda::CudaSolver>(c, options);
+}
+
+namespace cuda {
+namespace {
+
+std::size_t device_bytes_needed(std::size_t n, std::size_t buckets) {
+  const std::size_t per_particle = 2 * (2 * sizeof(Vec3) + 1 + 8) + sizeof(Vec3) +
+                                   3 * sizeof(real) + 4 * sizeof(int) + 16;
+  return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
+}
+
+}  // namespace
+
+EngineConfig engine_config(const SolverOptions& o) {
+  EngineConfig cfg;
+  if (o.engine.empty() || o.engine == "warp") {
+    cfg.engine = Engine::kWarp;
+    cfg.block_size = o.block_size > 0 ? o.block_size : 128;
+    if (cfg.block_size % 32 != 0 || cfg.block_size > 1024)
+      throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
+  } else if (o.engine == "opt1") {
+    cfg.engine = Engine::kOpt1;
+    cfg.block_size = o.block_size > 0 ? o.block_size : 64;
+  } else if (o.engine == "opt2") {
+    cfg.engine = Engine::kOpt2;
+    cfg.block_size = o.block_size > 0 ? o.block_size : 64;
+  } else {
+    throw std::runtime_error("unknown CUDA engine '" + o.engine + "' (opt1, opt2, warp)");
+  }
+  if (cfg.block_size < 1 || cfg.block_size > 1024)
+    throw std::runtime_error("--block-size must be between 1 and 1024");
+  return cfg;
+}
+
+void CudaSolver::Arrays::resize(std::size_t n) {
+  pos.resize(n);
+  vel.resize(n);
+  pressure.resize(n);
+  type.resize(n);
+  id.resize(n);
+}
+
+CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
+    : Solver(c, options), cfg_(engine_config(options)) {
+  if (cuda_device_count() == 0)
+    throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
+  std::size_t free_bytes = 0, total_bytes = 0;
+  MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total_bytes));
+  const std::size_t need = device_bytes_needed(particles_.size(), grid_.num_buckets());
+  if (need > free_bytes) {
+    std::ostringstream s;
+    s << "not enough GPU memory for " << particles_.size() << " particles: need "
+      << double(need) / (1 << 30) << " GiB, " << double(free_bytes) / (1 << 30) << " GiB free";
+    throw std::runtime_error(s.str());
+  }
+  MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+  MPS_CUDA_CHECK(cudaMallocHost(&h_dt_, sizeof(double)));
+  MPS_CUDA_CHECK(cudaMallocHost(&h_max_bits_, sizeof(unsigned int)));
+  MPS_CUDA_CHECK(cudaMallocHost(&h_inactive_, sizeof(int)));
+  std::vector<int> table(27 * std::size_t(grid_.num_buckets()));
+  for (int b = 0; b < grid_.num_buckets(); ++b)
+    for (int k = 0; k < 27; ++k) table[27 * std::size_t(b) + k] = grid_.buckets()[b].neighbour[k];
+  neighbours_d_.resize(table.size());
+  neighbours_d_.upload(table.data(), table.size(), stream_);
+  dt_d_.resize(1);
+  max_bits_d_.resize(1);
+  upload_state();
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
+CudaSolver::~CudaSolver() {
+  cudaStreamSynchronize(stream_);
+  cudaFreeHost(h_dt_);
+  cudaFreeHost(h_max_bits_);
+  cudaFreeHost(h_inactive_);
+  cudaStreamDestroy(stream_);
+}
+
+std::string CudaSolver::backend_name() const {
+  static const char* names[] = {"opt1", "opt2", "warp"};
+  std::ostringstream s;
+  s << "cuda (" << cuda_device_description() << "; engine " << names[int(cfg_.engine)]
+    << ", block " << cfg_.block_size << ")";
+  return s.str();
+}
+
+void CudaSolver::upload_state() {
+  const std::size_t n = particles_.size();
+  for (Arrays& a : arrays_) a.resize(n);
+  current_ = 0;
+  Arrays& a = arrays_[0];
+  a.pos.upload(particles_.position.data(), n, stream_);
+  a.vel.upload(particles_.velocity.data(), n, stream_);
+  a.type.upload(particles_.type.data(), n, stream_);
+  a.id.upload(particles_.id.data(), n, stream_);
+  accel_d_.resize(n);
+  density_d_.resize(n);
+  min_pressure_d_.resize(n);
+  a.pressure.upload(particles_.pressure.data(), n, stream_);
+  density_d_.upload(particles_.number_density.data(), n, stream_);
+  sorter_ = std::make_unique<BucketSorter>(int(n), grid_.num_buckets());
+}
+
+void CudaSolver::load_state(const ParticleSet& particles, double time, long step, double dt) {
+  Solver::load_state(particles, time, step, dt);
+  upload_state();
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
+ParticleView CudaSolver::device_view() {
+  Arrays& a = arrays_[current_];
+  ParticleView v;
+  v.pos = a.pos.get();
+  v.vel = a.vel.get();
+  v.type = a.type.get();
+  v.accel = accel_d_.get();
+  v.pressure = a.pressure.get();
+  v.number_density = density_d_.get();
+  v.min_pressure = min_pressure_d_.get();
+  v.n = int(particles_.size());
+  return v;
+}
+
+StageArgs CudaSolver::args() {
+  StageArgs a;
+  a.p = device_view();
+  a.k = k_;
+  a.g = {sorter_->first(), sorter_->count(), neighbours_d_.get(), grid_.num_buckets(),
+         grid_.stencil()};
+  a.cfg = cfg_;
+  a.scheme = params_.scheme;
+  a.stream = stream_;
+  return a;
+}
+
+void CudaSolver::upload_dt() {
+  *h_dt_ = dt_;  // the previous copy finished: max_fluid_speed() synchronised the stream
+  dt_d_.upload(h_dt_, 1, stream_);
+}
+
+void CudaSolver::sort_by_bucket() {
+  const ParticleView from = device_view();
+  sorter_->sort(from, grid_.geometry(), stream_);
+  Arrays& src = arrays_[current_];
+  Arrays& dst = arrays_[1 - current_];
+  gather_by_order(sorter_->order(), from.n,
+                  {src.pos.get(), src.vel.get(), src.pressure.get(), src.type.get(), src.id.get()},
+                  {dst.pos.get(), dst.vel.get(), dst.pressure.get(), dst.type.get(), dst.id.get()},
+                  stream_);
+  current_ = 1 - current_;
+  MPS_CUDA_CHECK(cudaMemcpyAsync(h_inactive_, sorter_->count() + grid_.num_buckets(), sizeof(int),
+                                 cudaMemcpyDeviceToHost, stream_));
+}
+
+void CudaSolver::viscosity_and_predict() {
+  upload_dt();
+  const StageArgs a = args();
+  launch_viscosity(a);
+  launch_predict(a, dt_d_.get());
+}
+
+void CudaSolver::collision() {
+  const StageArgs a = args();
+  launch_collision(a);
+  launch_apply_collision(a, dt_d_.get());
+}
+
+void CudaSolver::density_and_pressure() { launch_number_density(args()); }
+
+void CudaSolver::min_pressure() { launch_min_pressure(args()); }
+
+void CudaSolver::gradient_and_correct() {
+  const StageArgs a = args();
+  launch_pressure_gradient(a);
+  launch_correct(a, dt_d_.get(), grid_.geometry());
+}
+
+real CudaSolver::max_fluid_speed() {
+  launch_max_speed2(args(), max_bits_d_.get());
+  max_bits_d_.download(h_max_bits_, 1, stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  active_ = long(particles_.size()) - *h_inactive_;
+  float max2 = 0;
+  static_assert(sizeof(float) == sizeof(unsigned int));
+  std::memcpy(&max2, h_max_bits_, sizeof max2);
+  return real(std::sqrt(double(max2)));
+}
+
+void CudaSolver::neighbour_pass(Stage stage) {
+  const StageArgs a = args();
+  switch (stage) {
+    case kViscosity: return launch_viscosity(a);
+    case kCollision: return launch_collision(a);
+    case kDensity: return launch_number_density(a);
+    case kMinPressure: return launch_min_pressure(a);
+    case kGradient: return launch_pressure_gradient(a);
+    default: throw std::invalid_argument("neighbour_pass: not a neighbour stage");
+  }
+}
+
+const ParticleSet& CudaSolver::host_particles() {
+  const std::size_t n = particles_.size();
+  Arrays& a = arrays_[current_];
+  a.pos.download(particles_.position.data(), n, stream_);
+  a.vel.download(particles_.velocity.data(), n, stream_);
+  a.type.download(particles_.type.data(), n, stream_);
+  a.id.download(particles_.id.data(), n, stream_);
+  a.pressure.download(particles_.pressure.data(), n, stream_);
+  density_d_.download(particles_.number_density.data(), n, stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return particles_;
+}
+
+const std::vector<Vec3>& CudaSolver::host_accel() {
+  accel_d_.download(accel_.data(), accel_.size(), stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return accel_;
+}
+
+const std::vector<real>& CudaSolver::host_min_pressure() {
+  min_pressure_d_.download(min_pressure_.data(), min_pressure_.size(), stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return min_pressure_;
+}
+
+}  // namespace cuda
+}  // namespace mps

@@ -1,0 +1,73 @@
+// The CUDA backend: every stage on the GPU, particle data resident in device memory;
+// the host sees it only for output, diagnostics and checkpoints.
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include <memory>
+
+#include "device_buffer.hpp"
+#include "mps/solver.hpp"
+#include "neighbour_engines.cuh"
+#include "sort_by_bucket.hpp"
+#include "stages.hpp"
+
+namespace mps::cuda {
+
+EngineConfig engine_config(const SolverOptions& options);
+
+class CudaSolver : public Solver {
+ public:
+  CudaSolver(const Case& c, const SolverOptions& options);
+  ~CudaSolver() override;
+
+  const ParticleSet& host_particles() override;
+  void load_state(const ParticleSet& particles, double time, long step, double dt) override;
+  void neighbour_pass(Stage stage) override;
+  const std::vector<Vec3>& host_accel() override;
+  const std::vector<real>& host_min_pressure() override;
+  std::string backend_name() const override;
+
+  // For benchmarks: the stream every stage runs on, and the engine in use.
+  cudaStream_t stream() const { return stream_; }
+  void set_engine(const EngineConfig& cfg) { cfg_ = cfg; }
+
+ protected:
+  void sort_by_bucket() override;
+  void viscosity_and_predict() override;
+  void collision() override;
+  void density_and_pressure() override;
+  void min_pressure() override;
+  void gradient_and_correct() override;
+  real max_fluid_speed() override;
+
+ private:
+  struct Arrays {
+    DeviceBuffer<Vec3> pos, vel;
+    DeviceBuffer<real> pressure;
+    DeviceBuffer<std::int8_t> type;
+    DeviceBuffer<std::int64_t> id;
+    void resize(std::size_t n);
+  };
+  void upload_state();
+  void upload_dt();
+  StageArgs args();
+  ParticleView device_view();
+
+  cudaStream_t stream_ = nullptr;
+  EngineConfig cfg_;
+  Arrays arrays_[2];  // ping-pong: the sort gathers from one into the other
+  int current_ = 0;
+  DeviceBuffer<Vec3> accel_d_;
+  DeviceBuffer<real> density_d_, min_pressure_d_;
+  DeviceBuffer<int> neighbours_d_;
+  DeviceBuffer<double> dt_d_;
+  DeviceBuffer<unsigned int> max_bits_d_;
+  std::unique_ptr<BucketSorter> sorter_;
+  // Pinned host scalars for the asynchronous copies of dt, max speed, inactive count.
+  double* h_dt_ = nullptr;
+  unsigned int* h_max_bits_ = nullptr;
+  int* h_inactive_ = nullptr;
+};
+
+}  // namespace mps::cuda

@@ -1,0 +1,198 @@
+// Neighbour-loop engines for the GPU, generic over a pair term (mps/pair_terms.hpp):
+//   opt1  the paper's optimisation 1: one thread per bucket;
+//   opt2  the paper's optimisation 2: one block per bucket, one thread per particle, the
+//         27 neighbour buckets' data staged in shared memory (the paper's 16,200-byte
+//         budget), in chunks when a bucket outgrows the block or the buffer;
+//   warp  one warp per bucket, each particle's candidates split over a group of lanes
+//         (fills the lanes opt2 leaves idle with ~10 particles per bucket), partial sums
+//         combined by warp shuffles.
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include <stdexcept>
+#include <string>
+
+#include "cuda_check.hpp"
+#include "mps/pair_terms.hpp"
+
+namespace mps::cuda {
+
+// Bucket ranges on the device: bucket b holds particles first[b] .. first[b]+count[b]-1.
+struct DeviceBuckets {
+  const int* first = nullptr;
+  const int* count = nullptr;
+  const int* neighbours = nullptr;  // 27 per bucket, -1 past the grid edge
+  int num_buckets = 0;
+  int stencil = 27;
+};
+
+enum class Engine { kOpt1, kOpt2, kWarp };
+
+struct EngineConfig {
+  Engine engine = Engine::kWarp;
+  int block_size = 128;
+};
+
+// Bytes of neighbour data opt2 may stage: the paper's 16,200 bytes less the 27 bucket
+// structs (1,944 bytes).
+constexpr int kStagingBytes = 14256;
+
+// ---- opt1 ------------------------------------------------------------------------------
+template <class Term>
+__global__ void opt1_kernel(Term term, DeviceBuckets g) {
+  const int b = blockIdx.x * blockDim.x + threadIdx.x;
+  if (b >= g.num_buckets) return;
+  const int first = g.first[b], count = g.count[b];
+  for (int i = first; i < first + count; ++i) {
+    if (!term.applies(i)) continue;
+    const auto self = term.self(i);
+    typename Term::Acc acc{};
+    for (int k = 0; k < g.stencil; ++k) {
+      const int nb = g.neighbours[27 * b + k];
+      if (nb < 0) continue;
+      const int jf = g.first[nb], jn = g.count[nb];
+      for (int j = jf; j < jf + jn; ++j) term.add(acc, self, term.other(j));
+    }
+    term.finish(i, self, acc);
+  }
+}
+
+// ---- opt2 ------------------------------------------------------------------------------
+template <class Term>
+__global__ void opt2_kernel(Term term, DeviceBuckets g) {
+  using Other = typename Term::Other;
+  constexpr int kCapacity = kStagingBytes / int(sizeof(Other));
+  // Raw storage: Other has default member initialisers, which __shared__ forbids.
+  __shared__ alignas(16) unsigned char raw[kCapacity * sizeof(Other)];
+  __shared__ int range_first[27], range_start[28];
+  Other* staged = reinterpret_cast<Other*>(raw);
+
+  const int b = blockIdx.x;
+  const int first = g.first[b], count = g.count[b];
+  if (count == 0) return;  // uniform over the block
+  if (threadIdx.x == 0) {
+    int total = 0;
+    for (int k = 0; k < 27; ++k) {
+      const int nb = k < g.stencil ? g.neighbours[27 * b + k] : -1;
+      range_first[k] = nb < 0 ? 0 : g.first[nb];
+      range_start[k] = total;
+      total += nb < 0 ? 0 : g.count[nb];
+    }
+    range_start[27] = total;
+  }
+  __syncthreads();
+  const int total = range_start[27];
+
+  for (int i0 = 0; i0 < count; i0 += blockDim.x) {
+    const int i = first + i0 + int(threadIdx.x);
+    const bool mine = i0 + int(threadIdx.x) < count && term.applies(i);
+    typename Term::Self self{};
+    if (mine) self = term.self(i);
+    typename Term::Acc acc{};
+    for (int c0 = 0; c0 < total; c0 += kCapacity) {
+      const int len = min(kCapacity, total - c0);
+      for (int m = threadIdx.x; m < len; m += blockDim.x) {
+        const int q = c0 + m;
+        int k = 0;
+        while (range_start[k + 1] <= q) ++k;
+        staged[m] = term.other(range_first[k] + q - range_start[k]);
+      }
+      __syncthreads();
+      if (mine)
+        for (int m = 0; m < len; ++m) term.add(acc, self, staged[m]);
+      __syncthreads();
+    }
+    if (mine) term.finish(i, self, acc);
+  }
+}
+
+// ---- warp ------------------------------------------------------------------------------
+__device__ __forceinline__ void shuffle_combine(real& a, int lane_mask) {
+  combine(a, __shfl_xor_sync(0xffffffffu, a, lane_mask));
+}
+__device__ __forceinline__ void shuffle_combine(Vec3& a, int lane_mask) {
+  combine(a, Vec3{__shfl_xor_sync(0xffffffffu, a.x, lane_mask),
+                  __shfl_xor_sync(0xffffffffu, a.y, lane_mask),
+                  __shfl_xor_sync(0xffffffffu, a.z, lane_mask)});
+}
+__device__ __forceinline__ void shuffle_combine(MinAcc& a, int lane_mask) {
+  combine(a, MinAcc{__shfl_xor_sync(0xffffffffu, a.value, lane_mask)});
+}
+
+// Lanes per particle: the largest power of two with lanes * count <= 32.
+__device__ __forceinline__ int lanes_per_particle(int count) {
+  int lanes = 32;
+  while (lanes > 1 && lanes * count > 32) lanes >>= 1;
+  return lanes;
+}
+
+template <class Term>
+__global__ void warp_kernel(Term term, DeviceBuckets g) {
+  const int warp = int((blockIdx.x * blockDim.x + threadIdx.x) >> 5);
+  const int lane = int(threadIdx.x & 31);
+  if (warp >= g.num_buckets) return;  // whole warp
+  const int first = g.first[warp], count = g.count[warp];
+  if (count == 0) return;
+
+  // The x-neighbours of a bucket are consecutive bucket numbers, so after the sort each
+  // row of three buckets is one contiguous particle range: 9 ranges (3 in 2D).
+  int row_begin[9], row_end[9];
+  const int rows = g.stencil / 3;
+  const int* nbr = g.neighbours + 27 * warp;
+#pragma unroll
+  for (int r = 0; r < 9; ++r) {
+    row_begin[r] = row_end[r] = 0;
+    if (r >= rows) continue;
+    const int centre = nbr[3 * r + 1];
+    if (centre < 0) continue;
+    const int left = nbr[3 * r] < 0 ? centre : nbr[3 * r];
+    const int right = nbr[3 * r + 2] < 0 ? centre : nbr[3 * r + 2];
+    row_begin[r] = g.first[left];
+    row_end[r] = g.first[right] + g.count[right];
+  }
+
+  const int lanes = lanes_per_particle(count);
+  const int per_pass = 32 / lanes;
+  const int slot = lane / lanes, part = lane % lanes;
+  for (int i0 = 0; i0 < count; i0 += per_pass) {
+    const int i = first + i0 + slot;
+    const bool mine = i0 + slot < count && term.applies(i);
+    typename Term::Acc acc{};
+    typename Term::Self self{};
+    if (mine) {
+      self = term.self(i);
+#pragma unroll
+      for (int r = 0; r < 9; ++r)
+        for (int j = row_begin[r] + part; j < row_end[r]; j += lanes)
+          term.add(acc, self, term.other(j));
+    }
+    for (int m = 1; m < lanes; m <<= 1) shuffle_combine(acc, m);
+    if (mine && part == 0) term.finish(i, self, acc);
+  }
+}
+
+// ---- launch ----------------------------------------------------------------------------
+template <class Term>
+void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
+                   cudaStream_t stream, const char* stage) {
+  if (g.num_buckets == 0) return;
+  const int block = cfg.block_size;
+  switch (cfg.engine) {
+    case Engine::kOpt1:
+      opt1_kernel<<<(g.num_buckets + block - 1) / block, block, 0, stream>>>(term, g);
+      break;
+    case Engine::kOpt2:
+      opt2_kernel<<<g.num_buckets, block, 0, stream>>>(term, g);
+      break;
+    case Engine::kWarp: {
+      const int warps_per_block = block / 32;
+      warp_kernel<<<(g.num_buckets + warps_per_block - 1) / warps_per_block, block, 0, stream>>>(
+          term, g);
+      break;
+    }
+  }
+  MPS_CUDA_LAUNCHED(stage);
+}
+
+}  // namespace mps::cuda

@@ -1,0 +1,89 @@
+#include "sort_by_bucket.hpp"
+
+#include <cub/device/device_radix_sort.cuh>
+
+#include "mps/pair_terms.hpp"
+#include "per_particle.cuh"
+
+namespace mps::cuda {
+namespace {
+
+// First index in sorted[0, n) whose key is >= key.
+__device__ int lower_bound(const int* sorted, int n, int key) {
+  int lo = 0, hi = n;
+  while (lo < hi) {
+    const int mid = (lo + hi) >> 1;
+    if (sorted[mid] < key)
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
+__global__ void bucket_ranges_kernel(const int* sorted, int n, int num_buckets, int* first,
+                                     int* count) {
+  const int b = int(blockIdx.x * blockDim.x + threadIdx.x);
+  if (b > num_buckets) return;
+  const int begin = lower_bound(sorted, n, b);
+  first[b] = begin;
+  count[b] = lower_bound(sorted, n, b + 1) - begin;
+}
+
+int bits_for(int value) {
+  int bits = 1;
+  while ((1L << bits) <= value) ++bits;
+  return bits;
+}
+
+}  // namespace
+
+BucketSorter::BucketSorter(int num_particles, int num_buckets)
+    : n_(num_particles),
+      num_buckets_(num_buckets),
+      end_bit_(bits_for(num_buckets)),
+      keys_(num_particles),
+      keys_out_(num_particles),
+      index_(num_particles),
+      index_out_(num_particles),
+      first_(num_buckets + 1),
+      count_(num_buckets + 1) {
+  MPS_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp_bytes_, keys_.get(),
+                                                 keys_out_.get(), index_.get(), index_out_.get(),
+                                                 n_, 0, end_bit_));
+  temp_.resize(temp_bytes_);
+}
+
+void BucketSorter::sort(const ParticleView& p, const GridGeometry& g, cudaStream_t stream) {
+  int* keys = keys_.get();
+  int* index = index_.get();
+  const int sentinel = num_buckets_;
+  launch_per_particle(n_, stream, "bucket keys", [=] __device__(int i) {
+    int b = is_active(p.type[i]) ? bucket_of(p.pos[i], g) : -1;
+    if (b < 0) p.type[i] = kInactive;
+    keys[i] = b < 0 ? sentinel : b;
+    index[i] = i;
+  });
+  if (n_ > 0)
+    MPS_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(temp_.get(), temp_bytes_, keys_.get(),
+                                                   keys_out_.get(), index_.get(),
+                                                   index_out_.get(), n_, 0, end_bit_, stream));
+  constexpr int kBlock = 256;
+  bucket_ranges_kernel<<<(num_buckets_ + 1 + kBlock - 1) / kBlock, kBlock, 0, stream>>>(
+      keys_out_.get(), n_, num_buckets_, first_.get(), count_.get());
+  MPS_CUDA_LAUNCHED("bucket ranges");
+}
+
+void gather_by_order(const int* order, int n, SortedFields from, SortedFields to,
+                     cudaStream_t stream) {
+  launch_per_particle(n, stream, "gather by bucket", [=] __device__(int i) {
+    const int old = order[i];
+    to.pos[i] = from.pos[old];
+    to.vel[i] = from.vel[old];
+    to.pressure[i] = from.pressure[old];
+    to.type[i] = from.type[old];
+    to.id[i] = from.id[old];
+  });
+}
+
+}  // namespace mps::cuda

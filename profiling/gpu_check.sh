@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# One call on a GPU machine: build for sm_90 from source, GPU tests, compute-sanitizer
+# memcheck + racecheck on small cases, and the benchmark. Writes $OUT/gpu_check.log
+# (OUT defaults to build-gpu/out) and the benchmark's table and JSON beside it.
+#   usage: profiling/gpu_check.sh [all|build|test|sanitize|bench]...   (default: all)
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:-build-gpu/out}
+BUILD=${BUILD:-build-gpu}
+mkdir -p "$OUT"
+LOG="$OUT/gpu_check.log"
+steps=("$@")
+[ ${#steps[@]} -eq 0 ] && steps=(all)
+want() { for s in "${steps[@]}"; do [ "$s" = all ] || [ "$s" = "$1" ] && return 0; done; return 1; }
+status=0
+run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
+
+{
+  date -u; git rev-parse --short HEAD 2>/dev/null || true
+  nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.sm,clocks.max.sm --format=csv
+  if want build || want all; then
+    run cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90
+    run cmake --build "$BUILD" -j 16
+  fi
+  if want test; then
+    run ctest --test-dir "$BUILD" -L gpu --output-on-failure -j 1
+  fi
+  if want sanitize; then
+    for tool in memcheck racecheck; do
+      run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/tests/mps_tests_gpu" \
+        --gtest_filter='CudaTest.CrowdedBuckets*'
+      run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
+        cases/dambreak_2d.toml --backend cuda --steps 20 --out "$BUILD/san_$tool" --overwrite --quiet
+    done
+  fi
+  if want bench; then
+    run "$BUILD/profiling/mpsflow-bench" cases/dambreak.toml --steps 200 \
+      --markdown "$OUT/bench.md" --json "$OUT/bench.json"
+  fi
+  echo "gpu_check status: $status"
+} 2>&1 | tee "$LOG"
+exit $status

@@ -1,0 +1,130 @@
+// Dam breaks: the surge front against Martin & Moyce (1952), and the textbook's 3D
+// case run to its end without losing fluid.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mps/solver.hpp"
+
+namespace mps {
+namespace {
+
+struct SurgePoint {
+  double T, Z;  // T = t sqrt(2 g / a), Z = (front - wall) / a
+};
+
+std::vector<SurgePoint> read_surge_data(const std::string& path) {
+  std::vector<SurgePoint> points;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'T') continue;  // comments, header
+    std::istringstream row(line);
+    SurgePoint p;
+    char comma;
+    if (row >> p.T >> comma >> p.Z) points.push_back(p);
+  }
+  return points;
+}
+
+// Largest x of a fluid particle with >= 3 fluid neighbours within 2 l0, so that lone
+// droplets thrown ahead do not count as the front.
+double surge_front(const ParticleSet& p, double l0) {
+  std::vector<Vec3> fluid;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.type[i] == kFluid) fluid.push_back(p.position[i]);
+  const real reach2 = real(4 * l0 * l0);
+  double front = -1e30;
+  for (const Vec3& r : fluid) {
+    if (r.x <= front) continue;
+    int neighbours = -1;  // r itself is counted below
+    for (const Vec3& q : fluid) neighbours += norm2(q - r) < reach2;
+    if (neighbours >= 3) front = r.x;
+  }
+  return front;
+}
+
+// Inner face of the wall ahead of the column: the first wall layer beyond the fluid
+// at the fluid's height (the floor and side walls lie below or beside it).
+double far_wall_face(const Case& c) {
+  const ParticleSet& p = c.particles;
+  double fluid_x = -1e30, z_low = 1e30;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.type[i] == kFluid) {
+      fluid_x = std::max(fluid_x, double(p.position[i].x));
+      z_low = std::min(z_low, double(p.position[i].z));
+    }
+  double wall = 1e30;
+  const double y_mid = 0.5 * (c.physics.domain_min[1] + c.physics.domain_max[1]);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.type[i] == kWall && p.position[i].x > fluid_x && p.position[i].z >= z_low &&
+        std::abs(p.position[i].y - y_mid) < c.physics.l0)
+      wall = std::min(wall, double(p.position[i].x));
+  return wall - 0.5 * c.physics.l0;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+TEST(DamBreak, SurgeFrontFollowsMartinMoyce) {
+  const std::string data = MPS_SOURCE_DIR "/../shared/design/data/martin_moyce_1952_surge_front.csv";
+  std::vector<SurgePoint> experiment = read_surge_data(data);
+  if (experiment.empty()) GTEST_SKIP() << "no surge-front data at " << data;
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
+  const double a = c.column_width, x0 = c.wall_face_x, g = -c.physics.gravity[2];
+  ASSERT_GT(a, 0);
+  // As far as the tank allows: up to a column width short of the far wall.
+  const double z_max = (far_wall_face(c) - x0) / a - 1;
+  std::vector<SurgePoint> usable;
+  for (const SurgePoint& p : experiment)
+    if (p.Z < z_max) usable.push_back(p);
+  ASSERT_GE(usable.size(), 10u) << "Z up to " << z_max;
+
+  Solver s(c, SolverOptions{});
+  const double time_scale = std::sqrt(2 * g / a);
+  double sum = 0, worst = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const SurgePoint& p : usable) {
+    while (s.time() * time_scale < p.T) s.step();
+    const double Z = (surge_front(s.host_particles(), c.physics.l0) - x0) / a;
+    const double err = std::abs(Z - p.Z) / p.Z;
+    std::cout << "  T=" << s.time() * time_scale << " Z=" << Z << " experiment " << p.Z
+              << " error " << err << "\n";
+    sum += err;
+    worst = std::max(worst, err);
+  }
+  const double mean = sum / double(usable.size());
+  std::cout << "surge front: " << usable.size() << " points, " << s.step_count() << " steps in "
+            << seconds_since(t0) << " s; relative error mean " << mean << ", max " << worst
+            << "\n";
+  EXPECT_LT(mean, 0.10);
+}
+
+TEST(DamBreak, TextbookCaseRunsToItsEnd) {
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/textbook_dambreak.toml");
+  ASSERT_EQ(c.particles.size(), 19136u);
+  const std::size_t fluid = c.particles.count(kFluid);
+  Solver s(c, SolverOptions{});
+  const auto t0 = std::chrono::steady_clock::now();
+  while (s.time() < c.run.end_time - 0.5 * c.physics.dt_fixed) s.step();
+  std::cout << "textbook dam break: " << s.step_count() << " steps to t=" << s.time() << " in "
+            << seconds_since(t0) << " s\n";
+  const ParticleSet& p = s.host_particles();
+  EXPECT_EQ(p.count(kInactive), 0u);
+  EXPECT_EQ(p.count(kFluid), fluid);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    ASSERT_TRUE(std::isfinite(p.position[i].x) && std::isfinite(p.position[i].y) &&
+                std::isfinite(p.position[i].z))
+        << "particle id " << p.id[i];
+  EXPECT_TRUE(std::isfinite(s.last_max_speed()));
+}
+
+}  // namespace
+}  // namespace mps

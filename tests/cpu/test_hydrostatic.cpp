@@ -1,0 +1,79 @@
+// A tank at rest: the pressure settles to rho g (H - z) and no particle is lost.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "mps/solver.hpp"
+
+namespace mps {
+namespace {
+
+struct Layer {
+  double pressure = 0, z = 0;
+  long samples = 0;
+};
+
+// Adds the current fluid pressures to horizontal layers one l0 thick (by height z).
+void sample_layers(Solver& s, std::map<long, Layer>& layers) {
+  s.update_output_fields();
+  const ParticleSet& p = s.host_particles();
+  const double l0 = s.params().l0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    Layer& layer = layers[std::lround(p.position[i].z / l0)];
+    layer.pressure += p.pressure[i];
+    layer.z += p.position[i].z;
+    ++layer.samples;
+  }
+}
+
+double top_of_fluid(const ParticleSet& p) {
+  double top = -1e30;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.type[i] == kFluid) top = std::max(top, double(p.position[i].z));
+  return top;
+}
+
+TEST(Hydrostatic, PressureSettlesToRhoGDepth) {
+  const double end = 0.4, average_from = 0.2;
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/hydrostatic.toml",
+                           {"tank.interior=[0.06,0.06,0.2]", "fluid.size=[0.06,0.06,0.145]"});
+  const std::size_t fluid = c.particles.count(kFluid);
+  const double rho = c.physics.rho, g = -c.physics.gravity[2];
+  const double H = top_of_fluid(c.particles) + 0.5 * c.physics.l0;
+  Solver s(c, SolverOptions{});
+  std::map<long, Layer> layers;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (s.time() < end) {
+    s.step();
+    if (s.time() >= average_from && s.step_count() % 50 == 0) sample_layers(s, layers);
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  double worst = 0, mean = 0;
+  for (const auto& [index, layer] : layers) {
+    const double z = layer.z / layer.samples, p = layer.pressure / layer.samples;
+    const double err = std::abs(p - rho * g * (H - z)) / (rho * g * H);
+    std::cout << "  z=" << z << " P=" << p << " expected " << rho * g * (H - z) << " error "
+              << err << "\n";
+    worst = std::max(worst, err);
+    mean += err / double(layers.size());
+  }
+  std::cout << "hydrostatic: " << s.step_count() << " steps in " << seconds
+            << " s; layer error / (rho g H): mean " << mean << ", worst " << worst << "\n";
+  EXPECT_LT(worst, 0.1);
+
+  const ParticleSet& p = s.host_particles();
+  EXPECT_EQ(p.count(kInactive), 0u);
+  EXPECT_EQ(p.count(kFluid), fluid);
+  EXPECT_EQ(p.size(), c.particles.size());
+}
+
+}  // namespace
+}  // namespace mps

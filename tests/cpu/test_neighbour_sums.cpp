@@ -1,0 +1,162 @@
+// Every neighbour stage of the CPU bucket engine against the O(N^2) double-precision
+// oracle, on random particle sets that stress the buckets (crowded, empty, faces,
+// domain edges) with all particle types.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "mps/solver.hpp"
+#include "support/brute_force.hpp"
+#include "support/random_particles.hpp"
+
+namespace mps {
+namespace {
+
+using testing::V3;
+
+// Single-precision sums against double: 1e-5 relative per particle, with a floor of
+// 1e-5 times the stage's RMS magnitude for sums that nearly cancel.
+constexpr double kRelTol = 1e-5;
+
+double magnitude(double v) {
+  return std::abs(v);
+}
+double magnitude(const V3& v) {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+double difference(double a, double b) {
+  return std::abs(a - b);
+}
+double difference(const V3& a, const V3& b) {
+  return magnitude(V3{a[0] - b[0], a[1] - b[1], a[2] - b[2]});
+}
+V3 to_v3(Vec3 v) {
+  return {double(v.x), double(v.y), double(v.z)};
+}
+
+// Compares the solver's result, got(k) for its k-th (sorted) particle, with the
+// oracle's want[id] wherever want is defined (not NaN). floor: the absolute scale
+// below which errors are measured against it instead of the value itself.
+template <class T, class Got>
+void compare(const std::string& what, const std::vector<T>& want, const std::vector<int>& sorted_of,
+             Got got, double floor = 0) {
+  double sum2 = 0;
+  int valid = 0;
+  for (const T& w : want)
+    if (magnitude(w) == magnitude(w)) sum2 += magnitude(w) * magnitude(w), ++valid;
+  ASSERT_GT(valid, 0) << what << ": no particle takes part";
+  const double scale = std::max(floor, std::sqrt(sum2 / valid));
+  ASSERT_GT(scale, 0) << what << ": all sums are zero, the test would be vacuous";
+  double worst = 0;
+  int bad = 0;
+  for (std::size_t id = 0; id < want.size(); ++id) {
+    if (!(magnitude(want[id]) == magnitude(want[id]))) continue;
+    const double err = difference(got(sorted_of[id]), want[id]) /
+                       (kRelTol * std::max(magnitude(want[id]), scale));
+    worst = std::max(worst, err);
+    if (err > 1 && ++bad <= 3)
+      ADD_FAILURE() << what << ": particle id " << id << " off by " << err << " x tolerance";
+  }
+  EXPECT_EQ(bad, 0) << what << ": " << bad << " of " << valid << " particles out of tolerance";
+  std::cout << "  " << what << ": " << valid << " particles, worst error " << worst * kRelTol
+            << " (relative)\n";
+}
+
+// sorted_of[id] = index of particle id in the solver's order.
+std::vector<int> sorted_index(const ParticleSet& sorted) {
+  std::vector<int> at(sorted.size(), -1);
+  for (std::size_t k = 0; k < sorted.size(); ++k) at[sorted.id[k]] = static_cast<int>(k);
+  return at;
+}
+
+void expect_same_constants(const StageConstants& k, const PhysicsParams& p) {
+  const testing::OracleConstants o = testing::oracle_constants(p);
+  EXPECT_NEAR(k.n0_density, o.n0_density, 1e-6 * o.n0_density);
+  EXPECT_NEAR(k.n0_gradient, o.n0_gradient, 1e-6 * o.n0_gradient);
+  EXPECT_NEAR(k.n0_laplacian, o.n0_laplacian, 1e-6 * o.n0_laplacian);
+  EXPECT_NEAR(k.lambda0, o.lambda0, 1e-6 * o.lambda0);
+}
+
+// Momentum stages first (they read the case's random pressures), density last.
+void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed) {
+  const std::string label = testing::describe(options, seed);
+  SCOPED_TRACE(label);
+  std::cout << label << "\n";
+  const Case c = testing::random_case(options, seed);
+  const PhysicsParams& prm = c.physics;
+  Solver s(c, SolverOptions{});
+  s.sort();
+  const long active = static_cast<long>(c.particles.size() - c.particles.count(kInactive));
+  ASSERT_EQ(s.active_count(), active) << "a particle inside the domain was dropped by the sort";
+  expect_same_constants(s.constants(), prm);
+  const std::vector<int> at = sorted_index(s.host_particles());
+  ASSERT_EQ(std::count(at.begin(), at.end(), -1), 0) << "ids lost in the sort";
+  const auto accel = [&](int k) { return to_v3(s.host_accel()[k]); };
+
+  s.neighbour_pass(kViscosity);
+  compare("viscosity", testing::oracle_viscosity(c.particles, prm), at, accel);
+  std::vector<double> pmin;
+  if (prm.scheme == Scheme::kTextbook) {
+    s.neighbour_pass(kCollision);
+    compare("collision", testing::oracle_collision(c.particles, prm), at, accel);
+    s.neighbour_pass(kMinPressure);
+    pmin = testing::oracle_min_pressure(c.particles, prm);
+    compare("min pressure", pmin, at, [&](int k) { return double(s.host_min_pressure()[k]); });
+  }
+  s.neighbour_pass(kGradient);
+  compare("gradient", testing::oracle_gradient(c.particles, prm, pmin), at, accel);
+
+  s.neighbour_pass(kDensity);
+  const std::vector<double> n = testing::oracle_density(c.particles, prm);
+  compare("number density", n, at, [&](int k) { return double(s.host_particles().number_density[k]); });
+  const testing::OracleConstants k0 = testing::oracle_constants(prm);
+  std::vector<double> pressure(n.size());
+  for (std::size_t i = 0; i < n.size(); ++i)
+    pressure[i] = testing::oracle_pressure(n[i], c.particles.type[i], prm, k0);
+  // P amplifies n's rounding by rho c^2 / n0: measure it against rho c^2 (n = 2 n0).
+  compare("pressure", pressure, at, [&](int k) { return double(s.host_particles().pressure[k]); },
+          prm.rho * prm.sound_speed * prm.sound_speed);
+}
+
+void check_variants(int dim, Scheme scheme) {
+  testing::RandomOptions base;
+  base.dim = dim;
+  base.scheme = scheme;
+  base.count = dim == 3 ? 3000 : 2000;
+  testing::RandomOptions crowded_empty = base, faces_edge = base, all = base;
+  crowded_empty.crowded = crowded_empty.empty_region = true;
+  faces_edge.on_faces = faces_edge.at_edge = true;
+  all.crowded = all.empty_region = all.on_faces = all.at_edge = true;
+  for (const auto& o : {base, crowded_empty, faces_edge, all})
+    for (int repeat = 0; repeat < 2; ++repeat) check_all_stages(o, testing::fresh_seed());
+}
+
+TEST(NeighbourSums, PFlow3D) { check_variants(3, Scheme::kPFlow); }
+TEST(NeighbourSums, PFlow2D) { check_variants(2, Scheme::kPFlow); }
+TEST(NeighbourSums, Textbook3D) { check_variants(3, Scheme::kTextbook); }
+TEST(NeighbourSums, Textbook2D) { check_variants(2, Scheme::kTextbook); }
+
+// The crowded variant really crowds a bucket beyond the paper's 33, and the empty one
+// leaves whole buckets empty: otherwise the tests above would not test them.
+TEST(NeighbourSums, VariantsStressTheBuckets) {
+  testing::RandomOptions o;
+  o.crowded = o.empty_region = true;
+  const std::uint32_t seed = testing::fresh_seed();
+  SCOPED_TRACE(testing::describe(o, seed));
+  Solver s(testing::random_case(o, seed), SolverOptions{});
+  s.sort();
+  int most = 0, empty = 0;
+  for (const Bucket& b : s.grid().buckets()) {
+    most = std::max(most, b.count);
+    empty += b.count == 0;
+  }
+  EXPECT_GT(most, 33);
+  EXPECT_GE(empty, 8);
+}
+
+}  // namespace
+}  // namespace mps

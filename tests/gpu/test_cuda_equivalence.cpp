@@ -1,0 +1,207 @@
+// CUDA backend "equivalent to reference" (Ginkgo style): every engine and block size,
+// each neighbour stage and whole runs, against the CPU path on the same input.
+//
+// Tolerance: per particle |cuda - cpu| <= kTol * max(|cpu|, kFloor * rms(cpu)), with
+// kTol = 1e-4 (float sums of ~300 terms in a different order and with fused
+// multiply-adds) and kFloor = 1e-2 so that sums that cancel to near zero are judged
+// against the field's own scale.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "mps/case.hpp"
+#include "mps/cuda_backend.hpp"
+#include "mps/solver.hpp"
+#include "support/random_particles.hpp"
+
+namespace mps {
+namespace {
+
+constexpr double kTol = 1e-4;
+constexpr double kFloor = 1e-2;
+
+struct EngineCase {
+  const char* engine;
+  int block;
+};
+
+const EngineCase kEngines[] = {{"opt1", 64}, {"opt2", 16}, {"opt2", 32}, {"opt2", 64},
+                               {"opt2", 128}, {"warp", 128}, {"warp", 256}};
+
+std::string engine_label(const EngineCase& e) {
+  return std::string(e.engine) + "/" + std::to_string(e.block);
+}
+
+class CudaTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
+  }
+};
+
+// Scalar view of a per-particle field, for one comparison routine.
+template <class T>
+double component(const T& v, int c) {
+  if constexpr (std::is_same_v<T, Vec3>)
+    return c == 0 ? v.x : (c == 1 ? v.y : v.z);
+  else
+    return double(v);
+}
+
+template <class T>
+double max_error(const std::vector<T>& cpu, const std::vector<T>& gpu,
+                 const std::vector<std::int8_t>& type, bool fluid_only) {
+  const int comps = std::is_same_v<T, Vec3> ? 3 : 1;
+  double sum2 = 0;
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < cpu.size(); ++i) {
+    if (type[i] == kInactive || (fluid_only && type[i] != kFluid)) continue;
+    for (int c = 0; c < comps; ++c) sum2 += component(cpu[i], c) * component(cpu[i], c);
+    ++used;
+  }
+  const double rms = used ? std::sqrt(sum2 / double(used * comps)) : 0;
+  double worst = 0;
+  for (std::size_t i = 0; i < cpu.size(); ++i) {
+    if (type[i] == kInactive || (fluid_only && type[i] != kFluid)) continue;
+    for (int c = 0; c < comps; ++c) {
+      const double a = component(cpu[i], c), b = component(gpu[i], c);
+      const double scale = std::max(std::abs(a), kFloor * rms);
+      if (scale == 0) continue;
+      worst = std::max(worst, std::abs(a - b) / scale);
+    }
+  }
+  return worst;
+}
+
+// Runs one neighbour stage on both backends from the same state and compares.
+void compare_stage(const Case& c, Stage stage, const EngineCase& e, const std::string& what) {
+  SCOPED_TRACE(what + " stage " + stage_name(stage) + " engine " + engine_label(e));
+  SolverOptions cpu_opt;
+  SolverOptions gpu_opt;
+  gpu_opt.engine = e.engine;
+  gpu_opt.block_size = e.block;
+  Solver cpu(c, cpu_opt);
+  auto gpu = make_solver(Backend::kCuda, c, gpu_opt);
+  cpu.sort();
+  gpu->sort();
+  cpu.neighbour_pass(stage);
+  gpu->neighbour_pass(stage);
+  const ParticleSet& pc = cpu.host_particles();
+  const ParticleSet& pg = gpu->host_particles();
+  ASSERT_EQ(pc.id, pg.id) << "the stable sorts by bucket must give the same order";
+  double err = 0;
+  if (stage == kDensity) {
+    err = std::max(max_error(pc.number_density, pg.number_density, pc.type, false),
+                   max_error(pc.pressure, pg.pressure, pc.type, false));
+  } else if (stage == kMinPressure) {
+    err = max_error(cpu.host_min_pressure(), gpu->host_min_pressure(), pc.type, true);
+  } else {
+    err = max_error(cpu.host_accel(), gpu->host_accel(), pc.type, true);
+  }
+  EXPECT_LT(err, kTol);
+  std::cout << "  " << what << " " << stage_name(stage) << " " << engine_label(e)
+            << " max rel err " << err << "\n";
+}
+
+std::vector<Stage> stages_of(Scheme s) {
+  if (s == Scheme::kPFlow) return {kDensity, kViscosity, kGradient};
+  return {kDensity, kViscosity, kGradient, kMinPressure, kCollision};
+}
+
+TEST_F(CudaTest, EveryStageMatchesCpuOnRandomParticles) {
+  for (int dim : {2, 3})
+    for (Scheme scheme : {Scheme::kPFlow, Scheme::kTextbook}) {
+      testing::RandomOptions o;
+      o.dim = dim;
+      o.scheme = scheme;
+      o.count = dim == 3 ? 4000 : 1500;
+      o.crowded = o.empty_region = o.on_faces = o.at_edge = true;
+      const auto seed = testing::fresh_seed();
+      const Case c = testing::random_case(o, seed);
+      for (Stage st : stages_of(scheme))
+        for (const EngineCase& e : kEngines) compare_stage(c, st, e, testing::describe(o, seed));
+    }
+}
+
+// A cluster far beyond the block size and opt2's staging buffer: chunked, nothing lost.
+TEST_F(CudaTest, CrowdedBucketsBeyondBlockAndStagingAreExact) {
+  testing::RandomOptions o;
+  o.count = 2000;
+  o.empty_region = true;
+  const auto seed = testing::fresh_seed();
+  Case c = testing::random_case(o, seed);
+  std::mt19937 rng(seed);
+  for (int k = 0; k < 12; ++k) testing::detail::add_cluster(c, rng);  // 960 in one bucket
+  for (Stage st : {kDensity, kViscosity, kGradient})
+    for (const EngineCase& e : kEngines)
+      compare_stage(c, st, e, "crowded seed=" + std::to_string(seed));
+}
+
+// A state in the middle of a dam break, for realistic neighbourhoods.
+Case advanced_case(const std::string& name, int steps) {
+  Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + name);
+  Solver s(c, {});
+  for (int k = 0; k < steps; ++k) s.step();
+  s.update_output_fields();
+  c.particles = s.host_particles();
+  return c;
+}
+
+TEST_F(CudaTest, EveryStageMatchesCpuOnDamBreakParticles) {
+  for (const char* name : {"dambreak_small.toml", "textbook_dambreak.toml"}) {
+    const Case c = advanced_case(name, 200);
+    for (Stage st : stages_of(c.physics.scheme))
+      for (const EngineCase& e : kEngines) compare_stage(c, st, e, name);
+  }
+}
+
+double surge_front(const ParticleSet& p) {
+  double front = -1e30;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.type[i] == kFluid) front = std::max(front, double(p.position[i].x));
+  return front;
+}
+
+// Whole runs: same active particle count, positions close, surge front within 1 %.
+void compare_runs(const std::string& name, int steps, double position_tol) {
+  SCOPED_TRACE(name);
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + name);
+  Solver cpu(c, {});
+  auto gpu = make_solver(Backend::kCuda, c, {});
+  for (int k = 0; k < steps; ++k) {
+    cpu.step();
+    gpu->step();
+  }
+  EXPECT_NEAR(cpu.time(), gpu->time(), 1e-9 * cpu.time());
+  const ParticleSet& pc = cpu.host_particles();
+  const ParticleSet& pg = gpu->host_particles();
+  EXPECT_EQ(pc.count(kInactive), pg.count(kInactive));
+  std::vector<int> where(pc.size());
+  for (std::size_t i = 0; i < pg.size(); ++i) where[pg.id[i]] = int(i);
+  double worst = 0;
+  for (std::size_t i = 0; i < pc.size(); ++i) {
+    const Vec3 d = pc.position[i] - pg.position[where[pc.id[i]]];
+    worst = std::max(worst, std::sqrt(double(norm2(d))));
+  }
+  const double l0 = c.physics.l0;
+  std::cout << "  " << name << " after " << steps << " steps: largest position difference "
+            << worst / l0 << " l0\n";
+  EXPECT_LT(worst, position_tol * l0);
+  const double a = c.column_width;
+  const double front_cpu = (surge_front(pc) - c.wall_face_x) / a;
+  const double front_gpu = (surge_front(pg) - c.wall_face_x) / a;
+  std::cout << "  surge front Z: cpu " << front_cpu << " cuda " << front_gpu << "\n";
+  EXPECT_NEAR(front_gpu, front_cpu, 0.01 * front_cpu);
+}
+
+// Chaotic flows amplify float rounding: after a few hundred steps single particles may
+// differ by a fraction of l0 while the flow agrees; the bound is half a spacing.
+TEST_F(CudaTest, DamBreakSmallRunMatchesCpu) { compare_runs("dambreak_small.toml", 300, 0.5); }
+TEST_F(CudaTest, TextbookRunMatchesCpu) { compare_runs("textbook_dambreak.toml", 300, 0.5); }
+
+}  // namespace
+}  // namespace mps

@@ -1,0 +1,201 @@
+// The oracle: O(N^2) sums over all pairs, in double precision, with the weights and
+// operators written out again from physics.md (not taken from pair_terms.hpp), so a
+// broken kernel or operator shows up as a mismatch. Indices are those of the given
+// ParticleSet; skipped particles get NaN.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "mps/params.hpp"
+#include "mps/particles.hpp"
+
+namespace mps::testing {
+
+using V3 = std::array<double, 3>;
+
+inline double oracle_weight(Scheme s, double r, double re) {
+  return s == Scheme::kPFlow ? re / r + r / re - 2 : re / r - 1;
+}
+inline double oracle_gradient_weight(Scheme s, double r, double re) {
+  return s == Scheme::kPFlow ? re / r - r / re : re / r - 1;
+}
+
+struct OracleConstants {
+  double n0_density = 0, n0_gradient = 0, n0_laplacian = 0;
+  double lambda0 = 0;  // [m^2]
+};
+
+// Sums over a unit lattice; `gradient` picks the gradient weight.
+inline std::array<double, 2> oracle_lattice(int dim, Scheme s, double re, bool gradient) {
+  const int reach = static_cast<int>(re) + 1, kz = dim == 3 ? reach : 0;
+  double n = 0, r2w = 0;
+  for (int i = -reach; i <= reach; ++i)
+    for (int j = -reach; j <= reach; ++j)
+      for (int k = -kz; k <= kz; ++k) {
+        const double r = std::sqrt(double(i * i + j * j + k * k));
+        if (r == 0 || r >= re) continue;
+        const double w = gradient ? oracle_gradient_weight(s, r, re) : oracle_weight(s, r, re);
+        n += w;
+        r2w += r * r * w;
+      }
+  return {n, r2w / n};
+}
+
+inline OracleConstants oracle_constants(const PhysicsParams& p) {
+  OracleConstants k;
+  k.n0_density = oracle_lattice(p.dim, p.scheme, p.re_density, false)[0];
+  k.n0_gradient = oracle_lattice(p.dim, p.scheme, p.re_gradient, true)[0];
+  const auto lap = oracle_lattice(p.dim, p.scheme, p.re_laplacian, false);
+  k.n0_laplacian = lap[0];
+  k.lambda0 = lap[1] * p.l0 * p.l0;
+  return k;
+}
+
+namespace detail {
+
+inline V3 to3(Vec3 v) {
+  return {double(v.x), double(v.y), double(v.z)};
+}
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Whether j lies within radius re of i. Decided with the squared distance in the
+// solver's real type, as the solver does, so that pairs within rounding of re (whose
+// weight is ~0 anyway) or of the collision distance are classified alike.
+inline bool within(const ParticleSet& p, std::size_t i, std::size_t j, double re) {
+  const Vec3 d = p.position[j] - p.position[i];
+  const real r2 = norm2(d), re_r = real(re);
+  return r2 > real(0) && r2 < re_r * re_r;
+}
+
+inline bool momentum_neighbour(std::int8_t t) {
+  return t == kFluid || t == kWall;
+}
+
+// Pair vector r_j - r_i and distance, in double from the stored positions.
+inline V3 separation(const ParticleSet& p, std::size_t i, std::size_t j, double& r) {
+  const V3 a = to3(p.position[i]), b = to3(p.position[j]);
+  const V3 d = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+  r = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  return d;
+}
+
+}  // namespace detail
+
+// Number density of every active particle (neighbours: all active types).
+inline std::vector<double> oracle_density(const ParticleSet& p, const PhysicsParams& prm) {
+  const double re = prm.re_density * prm.l0;
+  std::vector<double> n(p.size(), detail::kNaN);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] == kInactive) continue;
+    double sum = 0;
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (p.type[j] == kInactive || !detail::within(p, i, j, re)) continue;
+      double r;
+      detail::separation(p, i, j, r);
+      sum += oracle_weight(prm.scheme, r, re);
+    }
+    n[i] = sum;
+  }
+  return n;
+}
+
+// Equation of state P = rho c^2 (n - n0) / n0 (0 for dummies; clipped where asked).
+inline double oracle_pressure(double n, std::int8_t type, const PhysicsParams& prm,
+                              const OracleConstants& k) {
+  if (type == kDummy) return 0;
+  const double pr = prm.rho * prm.sound_speed * prm.sound_speed * (n - k.n0_density) / k.n0_density;
+  return prm.clip_negative_pressure && pr < 0 ? 0 : pr;
+}
+
+// 2 d nu / (n0 lambda0) sum_j (u_j - u_i) w, for fluid i over fluid and wall j.
+inline std::vector<V3> oracle_viscosity(const ParticleSet& p, const PhysicsParams& prm) {
+  const OracleConstants k = oracle_constants(prm);
+  const double re = prm.re_laplacian * prm.l0;
+  const double coef = 2 * prm.dim * prm.nu / (k.n0_laplacian * k.lambda0);
+  std::vector<V3> out(p.size(), {detail::kNaN, detail::kNaN, detail::kNaN});
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    V3 sum{};
+    const V3 ui = detail::to3(p.velocity[i]);
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (!detail::momentum_neighbour(p.type[j]) || !detail::within(p, i, j, re)) continue;
+      double r;
+      detail::separation(p, i, j, r);
+      const double w = oracle_weight(prm.scheme, r, re);
+      const V3 uj = detail::to3(p.velocity[j]);
+      for (int a = 0; a < 3; ++a) sum[a] += w * (uj[a] - ui[a]);
+    }
+    for (int a = 0; a < 3; ++a) out[i][a] = coef * sum[a];
+  }
+  return out;
+}
+
+// Textbook: min(P_i, P_j over fluid and wall j within the gradient radius).
+inline std::vector<double> oracle_min_pressure(const ParticleSet& p, const PhysicsParams& prm) {
+  const double re = prm.re_gradient * prm.l0;
+  std::vector<double> out(p.size(), detail::kNaN);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    double m = p.pressure[i];
+    for (std::size_t j = 0; j < p.size(); ++j)
+      if (detail::momentum_neighbour(p.type[j]) && detail::within(p, i, j, re))
+        m = std::min(m, double(p.pressure[j]));
+    out[i] = m;
+  }
+  return out;
+}
+
+// -grad P / rho for fluid i over fluid and wall j. p-flow: d/n0 sum (P_i + P_j) r w_grad
+// / r^2; textbook: d/n0 sum (P_j - Pmin_i) r w / r^2 (min_pressure indexed like p).
+inline std::vector<V3> oracle_gradient(const ParticleSet& p, const PhysicsParams& prm,
+                                       const std::vector<double>& min_pressure = {}) {
+  const OracleConstants k = oracle_constants(prm);
+  const double re = prm.re_gradient * prm.l0;
+  const double coef = -prm.dim / (k.n0_gradient * prm.rho);
+  const bool pflow = prm.scheme == Scheme::kPFlow;
+  std::vector<V3> out(p.size(), {detail::kNaN, detail::kNaN, detail::kNaN});
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    V3 sum{};
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (!detail::momentum_neighbour(p.type[j]) || !detail::within(p, i, j, re)) continue;
+      double r;
+      const V3 d = detail::separation(p, i, j, r);
+      const double dp = pflow ? double(p.pressure[i]) + p.pressure[j]
+                              : double(p.pressure[j]) - min_pressure[i];
+      const double f = dp * oracle_gradient_weight(prm.scheme, r, re) / (r * r);
+      for (int a = 0; a < 3; ++a) sum[a] += f * d[a];
+    }
+    for (int a = 0; a < 3; ++a) out[i][a] = coef * sum[a];
+  }
+  return out;
+}
+
+// Textbook collision, Jacobi style: the velocity of fluid i after colliding with the
+// approaching fluid and wall particles closer than collision_distance (equal masses).
+inline std::vector<V3> oracle_collision(const ParticleSet& p, const PhysicsParams& prm) {
+  const double dist = prm.collision_distance * prm.l0;
+  std::vector<V3> out(p.size(), {detail::kNaN, detail::kNaN, detail::kNaN});
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    const V3 ui = detail::to3(p.velocity[i]);
+    V3 u = ui;
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (!detail::momentum_neighbour(p.type[j]) || !detail::within(p, i, j, dist)) continue;
+      double r;
+      const V3 d = detail::separation(p, i, j, r);
+      const V3 uj = detail::to3(p.velocity[j]);
+      const double f = (ui[0] - uj[0]) * d[0] + (ui[1] - uj[1]) * d[1] + (ui[2] - uj[2]) * d[2];
+      if (f <= 0) continue;
+      const double c = f * (1 + prm.restitution) * 0.5 / (r * r);
+      for (int a = 0; a < 3; ++a) u[a] -= c * d[a];
+    }
+    out[i] = u;
+  }
+  return out;
+}
+
+}  // namespace mps::testing
