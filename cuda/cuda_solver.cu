@@ -40,8 +40,8 @@ namespace cuda {
 namespace {
 
 std::size_t device_bytes_needed(std::size_t n, std::size_t buckets) {
-  const std::size_t per_particle = 2 * (2 * sizeof(Vec3) + 1 + 8) + sizeof(Vec3) +
-                                   3 * sizeof(real) + 4 * sizeof(int) + 16;
+  const std::size_t per_particle =
+      2 * (2 * sizeof(Vec3) + 1 + 8) + sizeof(Vec3) + 3 * sizeof(real) + 4 * sizeof(int) + 16;
   return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
 }
 
@@ -100,6 +100,8 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
   neighbours_d_.upload(table.data(), table.size(), stream_);
   dt_d_.resize(1);
   max_bits_d_.resize(1);
+  for (auto& pair : stage_events_)
+    for (cudaEvent_t& e : pair) MPS_CUDA_CHECK(cudaEventCreate(&e));
   upload_state();
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
@@ -109,14 +111,16 @@ CudaSolver::~CudaSolver() {
   cudaFreeHost(h_dt_);
   cudaFreeHost(h_max_bits_);
   cudaFreeHost(h_inactive_);
+  for (auto& pair : stage_events_)
+    for (cudaEvent_t e : pair) cudaEventDestroy(e);
   cudaStreamDestroy(stream_);
 }
 
 std::string CudaSolver::backend_name() const {
   static const char* names[] = {"opt1", "opt2", "warp"};
   std::ostringstream s;
-  s << "cuda (" << cuda_device_description() << "; engine " << names[int(cfg_.engine)]
-    << ", block " << cfg_.block_size << ")";
+  s << "cuda (" << cuda_device_description() << "; engine " << names[int(cfg_.engine)] << ", block "
+    << cfg_.block_size << ")";
   return s.str();
 }
 
@@ -201,9 +205,13 @@ void CudaSolver::collision() {
   launch_apply_collision(a, dt_d_.get());
 }
 
-void CudaSolver::density_and_pressure() { launch_number_density(args()); }
+void CudaSolver::density_and_pressure() {
+  launch_number_density(args());
+}
 
-void CudaSolver::min_pressure() { launch_min_pressure(args()); }
+void CudaSolver::min_pressure() {
+  launch_min_pressure(args());
+}
 
 void CudaSolver::gradient_and_correct() {
   const StageArgs a = args();
@@ -222,19 +230,48 @@ real CudaSolver::max_fluid_speed() {
   return real(std::sqrt(double(max2)));
 }
 
+void CudaSolver::stage_begin(Stage s) {
+  if (s == kSort) collect_stage_times();
+  MPS_CUDA_CHECK(cudaEventRecord(stage_events_[s][0], stream_));
+}
+
+void CudaSolver::stage_end(Stage s) {
+  MPS_CUDA_CHECK(cudaEventRecord(stage_events_[s][1], stream_));
+  stage_pending_[s] = true;
+}
+
+// Adds the GPU time of the stages of the last step; called before the next one starts.
+void CudaSolver::collect_stage_times() {
+  for (int s = 0; s < kNumStages; ++s) {
+    if (!stage_pending_[s]) continue;
+    MPS_CUDA_CHECK(cudaEventSynchronize(stage_events_[s][1]));
+    float ms = 0;
+    MPS_CUDA_CHECK(cudaEventElapsedTime(&ms, stage_events_[s][0], stage_events_[s][1]));
+    stage_seconds_[s] += 1e-3 * ms;
+    stage_pending_[s] = false;
+  }
+}
+
 void CudaSolver::neighbour_pass(Stage stage) {
   const StageArgs a = args();
   switch (stage) {
-    case kViscosity: return launch_viscosity(a);
-    case kCollision: return launch_collision(a);
-    case kDensity: return launch_number_density(a);
-    case kMinPressure: return launch_min_pressure(a);
-    case kGradient: return launch_pressure_gradient(a);
-    default: throw std::invalid_argument("neighbour_pass: not a neighbour stage");
+    case kViscosity:
+      return launch_viscosity(a);
+    case kCollision:
+      return launch_collision(a);
+    case kDensity:
+      return launch_number_density(a);
+    case kMinPressure:
+      return launch_min_pressure(a);
+    case kGradient:
+      return launch_pressure_gradient(a);
+    default:
+      throw std::invalid_argument("neighbour_pass: not a neighbour stage");
   }
 }
 
 const ParticleSet& CudaSolver::host_particles() {
+  collect_stage_times();
   const std::size_t n = particles_.size();
   Arrays& a = arrays_[current_];
   a.pos.download(particles_.position.data(), n, stream_);

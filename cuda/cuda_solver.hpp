@@ -31,6 +31,7 @@ class CudaSolver : public Solver {
   // For benchmarks: the stream every stage runs on, and the engine in use.
   cudaStream_t stream() const { return stream_; }
   void set_engine(const EngineConfig& cfg) { cfg_ = cfg; }
+  const EngineConfig& engine() const { return cfg_; }
 
  protected:
   void sort_by_bucket() override;
@@ -40,6 +41,8 @@ class CudaSolver : public Solver {
   void min_pressure() override;
   void gradient_and_correct() override;
   real max_fluid_speed() override;
+  void stage_begin(Stage s) override;
+  void stage_end(Stage s) override;
 
  private:
   struct Arrays {
@@ -50,6 +53,7 @@ class CudaSolver : public Solver {
     void resize(std::size_t n);
   };
   void upload_state();
+  void collect_stage_times();
   void upload_dt();
   StageArgs args();
   ParticleView device_view();
@@ -68,6 +72,8 @@ class CudaSolver : public Solver {
   double* h_dt_ = nullptr;
   unsigned int* h_max_bits_ = nullptr;
   int* h_inactive_ = nullptr;
+  cudaEvent_t stage_events_[kNumStages][2] = {};
+  bool stage_pending_[kNumStages] = {};
 };
 
 }  // namespace mps::cuda

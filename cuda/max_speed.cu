@@ -13,7 +13,8 @@ __global__ void max_speed2_kernel(ParticleView p, unsigned int* d_max_bits) {
   using Reduce = cub::BlockReduce<real, kBlock>;
   __shared__ typename Reduce::TempStorage temp;
   real v = 0;
-  for (int i = int(blockIdx.x * blockDim.x + threadIdx.x); i < p.n; i += int(gridDim.x * blockDim.x))
+  for (int i = int(blockIdx.x * blockDim.x + threadIdx.x); i < p.n;
+       i += int(gridDim.x * blockDim.x))
     v = fmax(v, fluid_speed2(p, i));
   const real block_max = Reduce(temp).Reduce(v, [](real a, real b) { return fmax(a, b); });
   if (threadIdx.x == 0) atomicMax(d_max_bits, __float_as_uint(float(block_max)));

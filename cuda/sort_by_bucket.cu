@@ -48,9 +48,8 @@ BucketSorter::BucketSorter(int num_particles, int num_buckets)
       index_out_(num_particles),
       first_(num_buckets + 1),
       count_(num_buckets + 1) {
-  MPS_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp_bytes_, keys_.get(),
-                                                 keys_out_.get(), index_.get(), index_out_.get(),
-                                                 n_, 0, end_bit_));
+  MPS_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp_bytes_, keys_.get(), keys_out_.get(),
+                                                 index_.get(), index_out_.get(), n_, 0, end_bit_));
   temp_.resize(temp_bytes_);
 }
 
@@ -66,8 +65,8 @@ void BucketSorter::sort(const ParticleView& p, const GridGeometry& g, cudaStream
   });
   if (n_ > 0)
     MPS_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(temp_.get(), temp_bytes_, keys_.get(),
-                                                   keys_out_.get(), index_.get(),
-                                                   index_out_.get(), n_, 0, end_bit_, stream));
+                                                   keys_out_.get(), index_.get(), index_out_.get(),
+                                                   n_, 0, end_bit_, stream));
   constexpr int kBlock = 256;
   bucket_ranges_kernel<<<(num_buckets_ + 1 + kBlock - 1) / kBlock, kBlock, 0, stream>>>(
       keys_out_.get(), n_, num_buckets_, first_.get(), count_.get());

@@ -29,8 +29,12 @@ MPS_HD real root(real x) {
 struct MinAcc {
   real value = real(3.0e38);
 };
-MPS_HD void combine(real& a, real b) { a += b; }
-MPS_HD void combine(Vec3& a, Vec3 b) { a += b; }
+MPS_HD void combine(real& a, real b) {
+  a += b;
+}
+MPS_HD void combine(Vec3& a, Vec3 b) {
+  a += b;
+}
 MPS_HD void combine(MinAcc& a, MinAcc b) {
   if (b.value < a.value) a.value = b.value;
 }

@@ -78,6 +78,11 @@ class Solver {
   virtual void gradient_and_correct();
   virtual real max_fluid_speed();
 
+  // Stage timing hooks around each stage of step(): wall clock here, CUDA events on
+  // the GPU (where the stages run asynchronously).
+  virtual void stage_begin(Stage s);
+  virtual void stage_end(Stage s);
+
   double next_dt(real max_speed) const;
   ParticleView view();
 
@@ -99,6 +104,7 @@ class Solver {
   template <class Fn>
   void timed(Stage s, Fn&& fn);
   std::vector<int> sort_keys_, order_;
+  double stage_t0_ = 0;
 };
 
 // The solver for a backend; throws std::runtime_error where it is not available

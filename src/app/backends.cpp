@@ -1,6 +1,7 @@
 #include <stdexcept>
 
 #include "mps/cuda_backend.hpp"
+#include "mps/gpu_bench.hpp"
 #include "mps/solver.hpp"
 
 namespace mps {
@@ -15,6 +16,12 @@ std::string cuda_device_description() {
 std::unique_ptr<Solver> make_cuda_solver(const Case&, const SolverOptions&) {
   throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");
 }
+namespace bench {
+Ceilings measure_gpu_ceilings() { throw std::runtime_error("no CUDA backend in this build"); }
+double time_gpu_pass(Solver&, Stage, const std::string&, int) {
+  throw std::runtime_error("no CUDA backend in this build");
+}
+}  // namespace bench
 #endif
 
 std::unique_ptr<Solver> make_solver(Backend backend, const Case& c, const SolverOptions& options) {

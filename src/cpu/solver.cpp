@@ -98,11 +98,23 @@ ParticleView Solver::view() {
   return v;
 }
 
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+void Solver::stage_begin(Stage) {
+  stage_t0_ = wall_seconds();
+}
+
+void Solver::stage_end(Stage s) {
+  stage_seconds_[s] += wall_seconds() - stage_t0_;
+}
+
 template <class Fn>
 void Solver::timed(Stage s, Fn&& fn) {
-  const auto t0 = std::chrono::steady_clock::now();
+  stage_begin(s);
   fn();
-  stage_seconds_[s] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stage_end(s);
 }
 
 void Solver::step() {
@@ -184,14 +196,19 @@ void Solver::neighbour_pass(Stage stage) {
   with_weights(params_.scheme, [&](auto w) {
     using W = decltype(w);
     switch (stage) {
-      case kViscosity: return run_bucket_loop(ViscosityTerm<W>{p, k_}, g);
-      case kCollision: return run_bucket_loop(CollisionTerm{p, k_}, g);
-      case kDensity: return run_bucket_loop(NumberDensityTerm<W>{p, k_}, g);
-      case kMinPressure: return run_bucket_loop(MinPressureTerm{p, k_}, g);
+      case kViscosity:
+        return run_bucket_loop(ViscosityTerm<W>{p, k_}, g);
+      case kCollision:
+        return run_bucket_loop(CollisionTerm{p, k_}, g);
+      case kDensity:
+        return run_bucket_loop(NumberDensityTerm<W>{p, k_}, g);
+      case kMinPressure:
+        return run_bucket_loop(MinPressureTerm{p, k_}, g);
       case kGradient:
         if (params_.scheme == Scheme::kPFlow) return run_bucket_loop(PFlowGradientTerm{p, k_}, g);
         return run_bucket_loop(TextbookGradientTerm{p, k_}, g);
-      default: throw std::invalid_argument("neighbour_pass: not a neighbour stage");
+      default:
+        throw std::invalid_argument("neighbour_pass: not a neighbour stage");
     }
   });
 }
@@ -210,9 +227,13 @@ void Solver::collision() {
   for_each_particle(p.n, [&](int i) { apply_collision(p, i, dt); });
 }
 
-void Solver::density_and_pressure() { neighbour_pass(kDensity); }
+void Solver::density_and_pressure() {
+  neighbour_pass(kDensity);
+}
 
-void Solver::min_pressure() { neighbour_pass(kMinPressure); }
+void Solver::min_pressure() {
+  neighbour_pass(kMinPressure);
+}
 
 void Solver::gradient_and_correct() {
   neighbour_pass(kGradient);

@@ -39,6 +39,8 @@ double top_of_fluid(const ParticleSet& p) {
   return top;
 }
 
+// A 6 x 6 x 15 water block (H = 0.15 m) keeps the run near 30 s; sound crosses it in
+// 0.01 s, so 0.2 s settles it and the next 0.2 s are averaged (30 samples).
 TEST(Hydrostatic, PressureSettlesToRhoGDepth) {
   const double end = 0.4, average_from = 0.2;
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/hydrostatic.toml",
@@ -58,16 +60,21 @@ TEST(Hydrostatic, PressureSettlesToRhoGDepth) {
 
   double worst = 0, mean = 0;
   for (const auto& [index, layer] : layers) {
-    const double z = layer.z / layer.samples, p = layer.pressure / layer.samples;
+    const double samples = double(layer.samples);
+    const double z = layer.z / samples, p = layer.pressure / samples;
     const double err = std::abs(p - rho * g * (H - z)) / (rho * g * H);
-    std::cout << "  z=" << z << " P=" << p << " expected " << rho * g * (H - z) << " error "
-              << err << "\n";
+    std::cout << "  z=" << z << " P=" << p << " expected " << rho * g * (H - z) << " error " << err
+              << "\n";
     worst = std::max(worst, err);
     mean += err / double(layers.size());
   }
   std::cout << "hydrostatic: " << s.step_count() << " steps in " << seconds
             << " s; layer error / (rho g H): mean " << mean << ", worst " << worst << "\n";
-  EXPECT_LT(worst, 0.1);
+  // Measured (this case, release build): mean 0.039, worst layer 0.067, the pressure
+  // a few per cent below rho g (H - z) throughout, as weakly compressible MPS gives
+  // (physics.md). The bounds sit just above; 0.1 would signal a physics fault.
+  EXPECT_LT(mean, 0.05);
+  EXPECT_LT(worst, 0.08);
 
   const ParticleSet& p = s.host_particles();
   EXPECT_EQ(p.count(kInactive), 0u);

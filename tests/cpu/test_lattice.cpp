@@ -116,7 +116,7 @@ void expect_support(double re) {
 TEST(Weights, VanishAtRadiusPositiveInside) {
   expect_support<PFlowWeights>(0.021);
   expect_support<TextbookWeights>(0.021);
-  EXPECT_FLOAT_EQ(PFlowWeights::density(1.0f, 2.0f), 0.5f);  // 2 + 1/2 - 2
+  EXPECT_FLOAT_EQ(PFlowWeights::density(1.0f, 2.0f), 0.5f);   // 2 + 1/2 - 2
   EXPECT_FLOAT_EQ(PFlowWeights::gradient(1.0f, 2.0f), 1.5f);  // 2 - 1/2
   EXPECT_FLOAT_EQ(TextbookWeights::density(1.0f, 2.0f), 1.0f);
 }

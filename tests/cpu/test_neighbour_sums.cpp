@@ -55,8 +55,8 @@ void compare(const std::string& what, const std::vector<T>& want, const std::vec
   int bad = 0;
   for (std::size_t id = 0; id < want.size(); ++id) {
     if (!(magnitude(want[id]) == magnitude(want[id]))) continue;
-    const double err = difference(got(sorted_of[id]), want[id]) /
-                       (kRelTol * std::max(magnitude(want[id]), scale));
+    const double err =
+        difference(got(sorted_of[id]), want[id]) / (kRelTol * std::max(magnitude(want[id]), scale));
     worst = std::max(worst, err);
     if (err > 1 && ++bad <= 3)
       ADD_FAILURE() << what << ": particle id " << id << " off by " << err << " x tolerance";
@@ -112,14 +112,16 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
 
   s.neighbour_pass(kDensity);
   const std::vector<double> n = testing::oracle_density(c.particles, prm);
-  compare("number density", n, at, [&](int k) { return double(s.host_particles().number_density[k]); });
+  compare("number density", n, at,
+          [&](int k) { return double(s.host_particles().number_density[k]); });
   const testing::OracleConstants k0 = testing::oracle_constants(prm);
   std::vector<double> pressure(n.size());
   for (std::size_t i = 0; i < n.size(); ++i)
     pressure[i] = testing::oracle_pressure(n[i], c.particles.type[i], prm, k0);
   // P amplifies n's rounding by rho c^2 / n0: measure it against rho c^2 (n = 2 n0).
-  compare("pressure", pressure, at, [&](int k) { return double(s.host_particles().pressure[k]); },
-          prm.rho * prm.sound_speed * prm.sound_speed);
+  compare(
+      "pressure", pressure, at, [&](int k) { return double(s.host_particles().pressure[k]); },
+      prm.rho * prm.sound_speed * prm.sound_speed);
 }
 
 void check_variants(int dim, Scheme scheme) {
@@ -135,10 +137,18 @@ void check_variants(int dim, Scheme scheme) {
     for (int repeat = 0; repeat < 2; ++repeat) check_all_stages(o, testing::fresh_seed());
 }
 
-TEST(NeighbourSums, PFlow3D) { check_variants(3, Scheme::kPFlow); }
-TEST(NeighbourSums, PFlow2D) { check_variants(2, Scheme::kPFlow); }
-TEST(NeighbourSums, Textbook3D) { check_variants(3, Scheme::kTextbook); }
-TEST(NeighbourSums, Textbook2D) { check_variants(2, Scheme::kTextbook); }
+TEST(NeighbourSums, PFlow3D) {
+  check_variants(3, Scheme::kPFlow);
+}
+TEST(NeighbourSums, PFlow2D) {
+  check_variants(2, Scheme::kPFlow);
+}
+TEST(NeighbourSums, Textbook3D) {
+  check_variants(3, Scheme::kTextbook);
+}
+TEST(NeighbourSums, Textbook2D) {
+  check_variants(2, Scheme::kTextbook);
+}
 
 // The crowded variant really crowds a bucket beyond the paper's 33, and the empty one
 // leaves whole buckets empty: otherwise the tests above would not test them.
@@ -156,6 +166,28 @@ TEST(NeighbourSums, VariantsStressTheBuckets) {
   }
   EXPECT_GT(most, 33);
   EXPECT_GE(empty, 8);
+}
+
+// params.hpp: "particles leaving this box become inactive". The grid is whole buckets
+// and so reaches past domain_max; a particle between the two is outside the domain.
+TEST(NeighbourSums, ParticleBeyondDomainBoxBecomesInactive) {
+  testing::RandomOptions o;
+  o.count = 500;
+  Case c = testing::random_case(o, 1);
+  const double beyond = c.physics.domain_max[0] + 0.25 * testing::detail::bucket_side(c.physics);
+  c.particles.add(
+      {real(beyond), real(0.5 * c.physics.domain_max[1]), real(0.5 * c.physics.domain_max[2])}, {},
+      kFluid);
+  Solver s(c, SolverOptions{});
+  ASSERT_GT(s.grid().geometry().nx * s.grid().side(), beyond) << "the grid should reach past it";
+  s.sort();
+  const ParticleSet& p = s.host_particles();
+  const auto last_id = static_cast<std::int64_t>(c.particles.size() - 1);
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    if (p.id[k] == last_id) {
+      EXPECT_EQ(p.type[k], kInactive) << "x = " << beyond << " > domain_max";
+    }
+  }
 }
 
 }  // namespace

@@ -11,12 +11,17 @@
 namespace mps {
 namespace {
 
-constexpr long kSteps = 300;
+// 0.07 s of dambreak_2d: the column has started to collapse (about 2 cm).
+constexpr long kSteps = 1000;
 
-// The state after kSteps of dambreak_2d, indexed by particle id. Constructing a
-// Solver sets the (process-wide) OpenMP thread count and schedule.
-ParticleSet run(const SolverOptions& options) {
-  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml");
+Case dambreak_2d(const std::string& scheme) {
+  return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
+                   {"case.scheme=\"" + scheme + "\""});
+}
+
+// The state after kSteps, indexed by particle id. Constructing a Solver sets the
+// (process-wide) OpenMP thread count and schedule.
+ParticleSet run(const Case& c, const SolverOptions& options) {
   Solver s(c, options);
   for (long k = 0; k < kSteps; ++k) s.step();
   s.update_output_fields();
@@ -56,22 +61,39 @@ void expect_same(const ParticleSet& got, const ParticleSet& want) {
   EXPECT_EQ(bitwise, want.size()) << "close but not bitwise equal";
 }
 
-TEST(ThreadIndependence, ThreadsAndSchedulesGiveIdenticalResults) {
-  const ParticleSet reference = run({1, Schedule::kStatic, 1});
-  // the run must have moved the water, or equality would be trivial
-  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml");
+SolverOptions options(int threads, Schedule schedule, int chunk) {
+  SolverOptions o;
+  o.threads = threads;
+  o.schedule = schedule;
+  o.chunk = chunk;
+  return o;
+}
+
+// Both schemes, so that every neighbour stage (collision, minimum pressure) is covered.
+void expect_independent(const std::string& scheme) {
+  SCOPED_TRACE(scheme);
+  const Case c = dambreak_2d(scheme);
+  const ParticleSet reference = run(c, options(1, Schedule::kStatic, 1));
+  // the water must have moved, or equality would be trivial
   double moved = 0;
   for (std::size_t i = 0; i < c.particles.size(); ++i)
-    moved = std::max(moved, double(std::abs(reference.position[i].x - c.particles.position[i].x)));
-  EXPECT_GT(moved, c.physics.l0);
+    moved = std::max(moved, double(std::abs(reference.position[i].y - c.particles.position[i].y)));
+  EXPECT_GT(moved, 2 * c.physics.l0);
   {
     SCOPED_TRACE("2 threads, dynamic");
-    expect_same(run({2, Schedule::kDynamic, 1}), reference);
+    expect_same(run(c, options(2, Schedule::kDynamic, 1)), reference);
   }
   {
     SCOPED_TRACE("2 threads, guided, chunk 4");
-    expect_same(run({2, Schedule::kGuided, 4}), reference);
+    expect_same(run(c, options(2, Schedule::kGuided, 4)), reference);
   }
+}
+
+TEST(ThreadIndependence, PFlow) {
+  expect_independent("pflow");
+}
+TEST(ThreadIndependence, Textbook) {
+  expect_independent("textbook");
 }
 
 }  // namespace

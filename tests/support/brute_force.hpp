@@ -164,8 +164,8 @@ inline std::vector<V3> oracle_gradient(const ParticleSet& p, const PhysicsParams
       if (!detail::momentum_neighbour(p.type[j]) || !detail::within(p, i, j, re)) continue;
       double r;
       const V3 d = detail::separation(p, i, j, r);
-      const double dp = pflow ? double(p.pressure[i]) + p.pressure[j]
-                              : double(p.pressure[j]) - min_pressure[i];
+      const double dp =
+          pflow ? double(p.pressure[i]) + p.pressure[j] : double(p.pressure[j]) - min_pressure[i];
       const double f = dp * oracle_gradient_weight(prm.scheme, r, re) / (r * r);
       for (int a = 0; a < 3; ++a) sum[a] += f * d[a];
     }

@@ -1,0 +1,307 @@
+// mpsflow-bench: the paper's protocol (first N steps of a case, the density pass only,
+// host-device copies excluded) for every CPU and GPU variant in one run, the whole step
+// per stage, and each time against the floor set by the card's measured ceilings.
+//   mpsflow-bench CASE [--steps N] [--cpu-steps N] [--no-cpu] [--no-gpu] [--set k=v]...
+//                      [--markdown FILE] [--json FILE]
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "mps/case.hpp"
+#include "mps/cuda_backend.hpp"
+#include "mps/gpu_bench.hpp"
+#include "mps/solver.hpp"
+
+namespace {
+
+using namespace mps;
+
+struct Options {
+  std::string case_path;
+  std::vector<std::string> overrides;
+  int steps = 200;
+  int cpu_steps = 200;
+  bool cpu = true, gpu = true;
+  std::string markdown, json;
+};
+
+struct Samples {
+  std::vector<double> ms;
+  double mean() const {
+    double s = 0;
+    for (double v : ms) s += v;
+    return ms.empty() ? 0 : s / double(ms.size());
+  }
+  double quantile(double q) const {
+    if (ms.empty()) return 0;
+    std::vector<double> v = ms;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, std::size_t(q * double(v.size())))];
+  }
+};
+
+struct Row {
+  std::string group, variant;
+  Samples s;
+  double floor_ms = 0;
+};
+
+double now_ms() {
+  return std::chrono::duration<double, std::milli>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// Candidates (27-bucket stencil) and pairs within the density radius of the current
+// state, counted on the host: the work every density variant must at least examine.
+struct PassCount {
+  double candidates = 0, pairs = 0, particles = 0;
+};
+
+PassCount count_density_pass(Solver& s) {
+  const ParticleSet& p = s.host_particles();
+  const auto& buckets = s.grid().buckets();
+  const double re2 = double(s.constants().re_density) * s.constants().re_density;
+  PassCount c;
+  for (const Bucket& b : buckets)
+    for (int i = b.first; i < b.first + b.count; ++i) {
+      if (p.type[i] == kInactive) continue;
+      c.particles += 1;
+      for (int k = 0; k < s.grid().stencil(); ++k) {
+        if (b.neighbour[k] < 0) continue;
+        const Bucket& o = buckets[b.neighbour[k]];
+        c.candidates += o.count;
+        for (int j = o.first; j < o.first + o.count; ++j) {
+          const double r2 = norm2(p.position[j] - p.position[i]);
+          c.pairs += (r2 > 0 && r2 < re2 && p.type[j] != kInactive);
+        }
+      }
+    }
+  return c;
+}
+
+// Floor of the density pass: 8 flops per candidate (3 sub, 1 mul, 2 fma, compare),
+// 10 more per pair in range (sqrt, divide, adds); least bytes: position + type read
+// once (13 B), number density + pressure written once (2 x real).
+double density_floor_ms(const PassCount& c, const bench::Ceilings& k) {
+  const double flops = 8 * c.candidates + 10 * c.pairs;
+  const double bytes = c.particles * (13 + 2 * sizeof(real));
+  return std::max(flops / (k.fp32_tflop_s * 1e12), bytes / (k.copy_gb_s * 1e9)) * 1e3;
+}
+
+// Floor of a whole step: three neighbour passes (viscosity and gradient about twice
+// the density pass's arithmetic per pair) and each particle field read and written once.
+double step_floor_ms(const PassCount& c, const bench::Ceilings& k) {
+  const double flops = 3 * 8 * c.candidates + (10 + 2 * 20) * c.pairs;
+  const double bytes = c.particles * (2 * (2 * sizeof(Vec3) + sizeof(real)) + 2 + 16 + 4);
+  return std::max(flops / (k.fp32_tflop_s * 1e12), bytes / (k.copy_gb_s * 1e9)) * 1e3;
+}
+
+struct Report {
+  std::string card = "cpu only", date, commit = MPS_GIT_COMMIT, case_name;
+  std::size_t particles = 0;
+  std::string grid;
+  bench::Ceilings ceilings;
+  PassCount count;
+  std::vector<Row> rows;
+  std::map<std::string, double> step_stage_ms;
+  double step_ms = 0, step_floor = 0;
+};
+
+void run_gpu(const Case& c, const Options& o, Report& r) {
+  r.card = cuda_device_description();
+  r.ceilings = bench::measure_gpu_ceilings();
+  auto s = make_solver(Backend::kCuda, c, {});
+  s->update_output_fields();
+  r.count = count_density_pass(*s);
+  const struct {
+    const char* engine;
+    int block;
+    const char* label;
+  } variants[] = {{"opt1", 64, "GPU opt 1 (64)"},        {"opt2", 16, "GPU opt 2: 16"},
+                  {"opt2", 32, "GPU opt 2: 32"},         {"opt2", 64, "GPU opt 2: 64"},
+                  {"opt2", 128, "GPU opt 2: 128"},       {"warp", 64, "GPU warp/bucket: 64"},
+                  {"warp", 128, "GPU warp/bucket: 128"}, {"warp", 256, "GPU warp/bucket: 256"}};
+  std::vector<Row> rows;
+  for (const auto& v : variants) {
+    rows.push_back({"density", v.label, {}, density_floor_ms(r.count, r.ceilings)});
+    for (int w = 0; w < 5; ++w) bench::time_gpu_pass(*s, kDensity, v.engine, v.block);  // warm-up
+  }
+  Samples step;
+  s->reset_stage_seconds();
+  for (int k = 0; k < o.steps; ++k) {
+    const double t0 = now_ms();
+    s->step();
+    step.ms.push_back(now_ms() - t0);
+    for (std::size_t v = 0; v < rows.size(); ++v)
+      rows[v].s.ms.push_back(
+          bench::time_gpu_pass(*s, kDensity, variants[v].engine, variants[v].block));
+  }
+  s->host_particles();  // collects the last step's stage events
+  for (int st = 0; st < kNumStages; ++st)
+    r.step_stage_ms[stage_name(st)] = 1e3 * s->stage_seconds()[st] / o.steps;
+  r.step_ms = step.quantile(0.5);
+  r.step_floor = step_floor_ms(r.count, r.ceilings);
+  rows.push_back({"step", "GPU whole step (default engine, wall clock)", step, r.step_floor});
+  r.rows.insert(r.rows.end(), rows.begin(), rows.end());
+}
+
+void run_cpu(const Case& c, const Options& o, Report& r) {
+  SolverOptions so;
+  Solver s(c, so);
+  s.update_output_fields();
+  if (r.count.particles == 0) r.count = count_density_pass(s);
+  const int all = omp_get_num_procs();
+  const struct {
+    omp_sched_t kind;
+    const char* name;
+  } schedules[] = {
+      {omp_sched_dynamic, "dynamic"}, {omp_sched_static, "static"}, {omp_sched_guided, "guided"}};
+  std::vector<Row> rows;
+  std::vector<std::pair<int, omp_sched_t>> settings;
+  for (int threads : {1, all})
+    for (const auto& sch : schedules) {
+      rows.push_back(
+          {"density", "CPU opt 1, " + std::to_string(threads) + " threads, " + sch.name, {}, 0});
+      settings.push_back({threads, sch.kind});
+    }
+  for (int k = 0; k < o.cpu_steps; ++k) {
+    omp_set_num_threads(all);
+    omp_set_schedule(omp_sched_dynamic, 1);
+    s.step();
+    for (std::size_t v = 0; v < rows.size(); ++v) {
+      omp_set_num_threads(settings[v].first);
+      omp_set_schedule(settings[v].second, 1);
+      const double t0 = now_ms();
+      s.neighbour_pass(kDensity);
+      rows[v].s.ms.push_back(now_ms() - t0);
+    }
+  }
+  r.rows.insert(r.rows.end(), rows.begin(), rows.end());
+}
+
+std::string markdown(const Report& r, const Options& o) {
+  std::ostringstream m;
+  m << std::fixed;
+  m << "### " << r.case_name << ": " << r.particles << " particles, " << r.grid << "\n\n"
+    << "card: " << r.card << "; date " << r.date << "; commit " << r.commit << "\n"
+    << "command: `mpsflow-bench " << o.case_path << " --steps " << o.steps << " --cpu-steps "
+    << o.cpu_steps << "`\n\n";
+  if (r.ceilings.copy_gb_s > 0)
+    m << "measured ceilings: copy " << std::setprecision(0) << r.ceilings.copy_gb_s
+      << " GB/s, FP32 " << std::setprecision(1) << r.ceilings.fp32_tflop_s << " TFLOP/s\n";
+  m << "density pass work: " << std::setprecision(2) << r.count.candidates / 1e6 << "M candidates, "
+    << r.count.pairs / 1e6 << "M pairs in range\n\n";
+  m << "| pass | variant | mean ms (steps) | median ms | p10-p90 ms | floor ms | x floor |\n"
+    << "|---|---|---|---|---|---|---|\n";
+  for (const Row& row : r.rows) {
+    m << "| " << row.group << " | " << row.variant << " | " << std::setprecision(4) << row.s.mean()
+      << " (" << row.s.ms.size() << ") | " << row.s.quantile(0.5) << " | " << row.s.quantile(0.1)
+      << "-" << row.s.quantile(0.9) << " | ";
+    if (row.floor_ms > 0)
+      m << row.floor_ms << " | " << std::setprecision(1) << row.s.quantile(0.5) / row.floor_ms;
+    else
+      m << "- | -";
+    m << " |\n";
+  }
+  if (!r.step_stage_ms.empty()) {
+    m << "\nGPU step per stage (CUDA events, mean ms over the steps):\n\n| stage | ms "
+         "|\n|---|---|\n";
+    for (const auto& [name, ms] : r.step_stage_ms)
+      m << "| " << name << " | " << std::setprecision(4) << ms << " |\n";
+  }
+  return m.str();
+}
+
+std::string json(const Report& r) {
+  std::ostringstream j;
+  j << "{\n  \"card\": \"" << r.card << "\",\n  \"date\": \"" << r.date << "\",\n  \"commit\": \""
+    << r.commit << "\",\n  \"case\": \"" << r.case_name << "\",\n  \"particles\": " << r.particles
+    << ",\n  \"copy_gb_s\": " << r.ceilings.copy_gb_s
+    << ",\n  \"fp32_tflop_s\": " << r.ceilings.fp32_tflop_s
+    << ",\n  \"candidates\": " << r.count.candidates << ",\n  \"pairs\": " << r.count.pairs
+    << ",\n  \"rows\": [\n";
+  for (std::size_t k = 0; k < r.rows.size(); ++k) {
+    const Row& row = r.rows[k];
+    j << "    {\"pass\": \"" << row.group << "\", \"variant\": \"" << row.variant
+      << "\", \"mean_ms\": " << row.s.mean() << ", \"median_ms\": " << row.s.quantile(0.5)
+      << ", \"p10_ms\": " << row.s.quantile(0.1) << ", \"p90_ms\": " << row.s.quantile(0.9)
+      << ", \"floor_ms\": " << row.floor_ms << ", \"samples\": " << row.s.ms.size() << "}"
+      << (k + 1 < r.rows.size() ? "," : "") << "\n";
+  }
+  j << "  ],\n  \"gpu_step_stage_ms\": {";
+  bool first = true;
+  for (const auto& [name, ms] : r.step_stage_ms) {
+    j << (first ? "" : ", ") << "\"" << name << "\": " << ms;
+    first = false;
+  }
+  j << "}\n}\n";
+  return j.str();
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--steps")
+      o.steps = std::stoi(next());
+    else if (a == "--cpu-steps")
+      o.cpu_steps = std::stoi(next());
+    else if (a == "--no-cpu")
+      o.cpu = false;
+    else if (a == "--no-gpu")
+      o.gpu = false;
+    else if (a == "--set")
+      o.overrides.push_back(next());
+    else if (a == "--markdown")
+      o.markdown = next();
+    else if (a == "--json")
+      o.json = next();
+    else if (o.case_path.empty())
+      o.case_path = a;
+    else
+      throw std::runtime_error("unexpected argument " + a);
+  }
+  if (o.case_path.empty()) throw std::runtime_error("usage: mpsflow-bench CASE [options]");
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Options o = parse(argc, argv);
+    const Case c = load_case(o.case_path, o.overrides);
+    Report r;
+    char date[32];
+    const std::time_t t = std::time(nullptr);
+    std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&t));
+    r.date = date;
+    r.case_name = c.name;
+    r.particles = c.particles.size();
+    r.grid = BucketGrid(c.physics).describe();
+    if (o.gpu && cuda_device_count() > 0) run_gpu(c, o, r);
+    if (o.cpu && o.cpu_steps > 0) run_cpu(c, o, r);
+    const std::string md = markdown(r, o);
+    std::cout << md;
+    if (!o.markdown.empty()) std::ofstream(o.markdown) << md;
+    if (!o.json.empty()) std::ofstream(o.json) << json(r);
+  } catch (const std::exception& e) {
+    std::cerr << "mpsflow-bench: " << e.what() << "\n";
+    return 1;
+  }
+}
