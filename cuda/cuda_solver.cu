@@ -141,6 +141,23 @@ void CudaSolver::upload_state() {
   sorter_ = std::make_unique<BucketSorter>(int(n), grid_.num_buckets());
 }
 
+void CudaSolver::push_host(bool resized) {
+  Solver::push_host(resized);
+  if (resized) {
+    upload_state();
+  } else {
+    const std::size_t n = particles_.size();
+    Arrays& a = arrays_[current_];
+    a.pos.upload(particles_.position.data(), n, stream_);
+    a.vel.upload(particles_.velocity.data(), n, stream_);
+    a.pressure.upload(particles_.pressure.data(), n, stream_);
+    a.type.upload(particles_.type.data(), n, stream_);
+    a.id.upload(particles_.id.data(), n, stream_);
+    density_d_.upload(particles_.number_density.data(), n, stream_);
+  }
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
 void CudaSolver::load_state(const ParticleSet& particles, double time, long step, double dt) {
   Solver::load_state(particles, time, step, dt);
   upload_state();

@@ -27,6 +27,9 @@ class CudaSolver : public Solver {
   const std::vector<Vec3>& host_accel() override;
   const std::vector<real>& host_min_pressure() override;
   std::string backend_name() const override;
+  // Host staging for the domain decomposition's hooks.
+  void pull_host() override { host_particles(); }
+  void push_host(bool resized) override;
 
   // For benchmarks: the stream every stage runs on, and the engine in use.
   cudaStream_t stream() const { return stream_; }

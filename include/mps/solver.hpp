@@ -15,6 +15,23 @@
 namespace mps {
 
 enum class Schedule { kStatic, kDynamic, kGuided };
+
+class Solver;
+
+// Points inside a step where a domain decomposition exchanges data (src/mpi). A hook
+// reads and writes the particle arrays on the host: pull_host() first, push_host() after.
+struct StepHooks {
+  enum Point {
+    kStepBegin,       // before the sort: migrate particles, rebuild the halo copies
+    kAfterPredict,    // halo positions and velocities before collision / density
+    kAfterCollision,  // halo positions and velocities before density (textbook)
+    kAfterDensity,    // halo pressures (and number densities) before the gradient
+  };
+  virtual ~StepHooks() = default;
+  virtual void at(Point point, Solver& solver) = 0;
+  // Global reductions (dt and diagnostics); one rank: the value itself.
+  virtual double global_max(double local) { return local; }
+};
 enum class Backend { kCpu, kCuda };
 
 struct SolverOptions {
@@ -50,6 +67,14 @@ class Solver {
   virtual void neighbour_pass(Stage stage);
   virtual const std::vector<Vec3>& host_accel() { return accel_; }
   virtual const std::vector<real>& host_min_pressure() { return min_pressure_; }
+
+  // Domain decomposition: the hooks are called inside step(); the host arrays are the
+  // rank's local particles (owned and halo copies) between pull_host() and push_host().
+  void set_hooks(StepHooks* hooks) { hooks_ = hooks; }
+  ParticleSet& local_particles() { return particles_; }
+  virtual void pull_host() {}
+  // resized: particles were added or removed (scratch arrays follow).
+  virtual void push_host(bool resized);
 
   // Replaces the state (restart); arrays of any order.
   virtual void load_state(const ParticleSet& particles, double time, long step, double dt);
@@ -99,6 +124,7 @@ class Solver {
   double last_speed_ = 0;
   long active_ = 0;
   std::array<double, kNumStages> stage_seconds_{};
+  StepHooks* hooks_ = nullptr;
 
  private:
   template <class Fn>

@@ -118,19 +118,35 @@ void Solver::timed(Stage s, Fn&& fn) {
 }
 
 void Solver::step() {
+  auto hook = [&](StepHooks::Point point) {
+    if (hooks_) hooks_->at(point, *this);
+  };
+  hook(StepHooks::kStepBegin);
   timed(kSort, [&] { sort_by_bucket(); });
   timed(kViscosity, [&] { viscosity_and_predict(); });
+  hook(StepHooks::kAfterPredict);
   const bool textbook = params_.scheme == Scheme::kTextbook;
-  if (textbook) timed(kCollision, [&] { collision(); });
+  if (textbook) {
+    timed(kCollision, [&] { collision(); });
+    hook(StepHooks::kAfterCollision);
+  }
   timed(kDensity, [&] { density_and_pressure(); });
+  hook(StepHooks::kAfterDensity);
   if (textbook) timed(kMinPressure, [&] { min_pressure(); });
   timed(kGradient, [&] { gradient_and_correct(); });
   time_ += dt_;
   ++step_;
   real speed = 0;
   timed(kSpeed, [&] { speed = max_fluid_speed(); });
+  if (hooks_) speed = real(hooks_->global_max(speed));
   last_speed_ = speed;
   dt_ = next_dt(speed);  // Proc 6
+}
+
+void Solver::push_host(bool resized) {
+  if (!resized) return;
+  accel_.assign(particles_.size(), Vec3{});
+  min_pressure_.assign(particles_.size(), real(0));
 }
 
 void Solver::update_output_fields() {

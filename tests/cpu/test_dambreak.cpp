@@ -98,7 +98,12 @@ TEST(DamBreak, SurgeFrontFollowsMartinMoyce) {
   double sum = 0, worst = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (const SurgePoint& p : usable) {
-    while (s.time() * time_scale < p.T) s.step();
+    while (s.time() * time_scale < p.T) {
+      s.step();
+      // a broken run blows up or shrinks dt to nothing: fail instead of hanging
+      ASSERT_TRUE(std::isfinite(s.last_max_speed())) << "t = " << s.time();
+      ASSERT_LT(s.step_count(), 5000) << "dt collapsed at t = " << s.time();
+    }
     const double Z = (surge_front(s.host_particles(), c.physics.l0) - x0) / a;
     const double err = std::abs(Z - p.Z) / p.Z;
     std::cout << "  T=" << s.time() * time_scale << " Z=" << Z << " experiment " << p.Z << " error "

@@ -53,6 +53,9 @@ TEST(Hydrostatic, PressureSettlesToRhoGDepth) {
   const auto t0 = std::chrono::steady_clock::now();
   while (s.time() < end) {
     s.step();
+    // a broken run blows up or shrinks dt to nothing: fail instead of hanging
+    ASSERT_TRUE(std::isfinite(s.last_max_speed())) << "t = " << s.time();
+    ASSERT_LT(s.step_count(), 6000) << "dt collapsed at t = " << s.time();
     if (s.time() >= average_from && s.step_count() % 50 == 0) sample_layers(s, layers);
   }
   const double seconds =
