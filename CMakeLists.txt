@@ -13,6 +13,7 @@ option(MPS_ENABLE_OPENMP "Build the CPU path with OpenMP" ON)
 option(MPS_ENABLE_MPI "Build the Open MPI domain decomposition" ON)
 option(MPS_ENABLE_TESTS "Build the GoogleTest suites" ON)
 option(MPS_DOUBLE "Double precision particle data" OFF)
+option(MPS_NATIVE "Compile the CPU path for this machine's vector units (-march=native)" ON)
 
 # --- CUDA: optional language, on when nvcc is found -------------------------------
 set(MPS_HAVE_CUDA OFF)
@@ -74,7 +75,9 @@ file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
      src/physics/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp)
 add_library(mps_core STATIC ${MPS_CORE_SOURCES})
 target_include_directories(mps_core PUBLIC include PRIVATE src)
-target_compile_options(mps_core PRIVATE ${MPS_WARNINGS})
+# -fno-math-errno lets sqrt vectorise in the SIMD density loop.
+target_compile_options(mps_core PRIVATE ${MPS_WARNINGS} -fno-math-errno
+                                        $<$<BOOL:${MPS_NATIVE}>:-march=native>)
 target_link_libraries(mps_core PUBLIC HDF5::HDF5)
 target_compile_definitions(mps_core PUBLIC MPS_VERSION="${PROJECT_VERSION}"
                                             MPS_GIT_COMMIT="${MPS_GIT_COMMIT}")

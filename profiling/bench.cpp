@@ -157,31 +157,33 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
 }
 
 void run_cpu(const Case& c, const Options& o, Report& r) {
-  SolverOptions so;
-  Solver s(c, so);
+  Solver s(c, {});
   s.update_output_fields();
   if (r.count.particles == 0) r.count = count_density_pass(s);
   const int all = omp_get_num_procs();
-  const struct {
-    omp_sched_t kind;
-    const char* name;
-  } schedules[] = {
-      {omp_sched_dynamic, "dynamic"}, {omp_sched_static, "static"}, {omp_sched_guided, "guided"}};
+  struct Variant {
+    std::string label;
+    SolverOptions options;
+  };
+  std::vector<Variant> variants;
+  const std::pair<Schedule, const char*> schedules[] = {{Schedule::kDynamic, "dynamic"},
+                                                        {Schedule::kStatic, "static"},
+                                                        {Schedule::kGuided, "guided"}};
+  for (int threads : {1, all}) {
+    for (const auto& [schedule, name] : schedules)
+      variants.push_back({"CPU opt 1, " + std::to_string(threads) + " threads, " + name,
+                          {threads, schedule, 1, 0, "opt1"}});
+    variants.push_back({"CPU SIMD rows, " + std::to_string(threads) + " threads, dynamic",
+                        {threads, Schedule::kDynamic, 1, 0, "simd"}});
+  }
   std::vector<Row> rows;
-  std::vector<std::pair<int, omp_sched_t>> settings;
-  for (int threads : {1, all})
-    for (const auto& sch : schedules) {
-      rows.push_back(
-          {"density", "CPU opt 1, " + std::to_string(threads) + " threads, " + sch.name, {}, 0});
-      settings.push_back({threads, sch.kind});
-    }
+  for (const Variant& v : variants) rows.push_back({"density", v.label, {}, 0});
+  const SolverOptions stepping{all, Schedule::kDynamic, 1, 0, ""};
   for (int k = 0; k < o.cpu_steps; ++k) {
-    omp_set_num_threads(all);
-    omp_set_schedule(omp_sched_dynamic, 1);
+    s.set_options(stepping);
     s.step();
-    for (std::size_t v = 0; v < rows.size(); ++v) {
-      omp_set_num_threads(settings[v].first);
-      omp_set_schedule(settings[v].second, 1);
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      s.set_options(variants[v].options);
       const double t0 = now_ms();
       s.neighbour_pass(kDensity);
       rows[v].s.ms.push_back(now_ms() - t0);

@@ -19,13 +19,23 @@ options:
   --schedule dynamic|static|guided[,CHUNK]   OpenMP schedule of loop-1 (default dynamic,1)
   --engine NAME             CUDA neighbour engine (opt1, opt2, ...; default: fastest)
   --block-size N            CUDA block size of opt2 (16, 32, 64, 128)
-  --end-time T              physical end time [s] (default: the case's time.end)
-  --steps N                 stop after N steps
+  --end-time T              physical end time [s] (default: the case's time.end; kept
+                            in the case text, so a restart runs to the same end)
+  --steps N                 stop at step N (counted from the run's start, restarts included)
   --set key=value           override a case key (repeatable), e.g. --set physics.sound_speed=15
-  --checkpoint-every N[m]   checkpoint every N steps, or every N minutes with the suffix m
-  --restart FILE            continue from a checkpoint
+  --checkpoint-every N[m]   checkpoint every N steps, or every N minutes with the suffix m;
+                            the newest two checkpoint_*.h5 of the folder are kept
+  --restart FILE            continue from a checkpoint (or last_good.h5) in its folder (or
+                            --out DIR); the case and its --set overrides come from the file,
+                            further --set options apply on top
   --overwrite               replace the run already in the output folder
   --quiet                   no summary or progress
+
+SIGINT or SIGTERM writes a checkpoint and stops (a second signal stops at once).
+
+exit status: 0 finished, 1 usage error, 2 bad case, checkpoint or output folder,
+  3 fault (non-finite or exploding state; last_good.h5 written), 128 + signal number
+  when stopped by SIGINT (130) or SIGTERM (143) after writing a checkpoint
 )";
 
 struct UsageError : std::runtime_error {
@@ -96,11 +106,13 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
       o.solver.engine = value();
     else if (a == "--block-size")
       o.solver.block_size = int(to_long(a, value()));
-    else if (a == "--end-time")
+    else if (a == "--end-time") {
       o.end_time = to_double(a, value());
-    else if (a == "--steps")
+      if (!(o.end_time > 0)) throw UsageError("--end-time must be > 0");
+    } else if (a == "--steps") {
       o.max_steps = to_long(a, value());
-    else if (a == "--set")
+      if (o.max_steps < 0) throw UsageError("--steps must be >= 0");
+    } else if (a == "--set")
       o.overrides.push_back(value());
     else if (a == "--checkpoint-every") {
       std::string v = value();
@@ -108,6 +120,8 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
         o.checkpoint_every_minutes = to_double(a, v.substr(0, v.size() - 1));
       else
         o.checkpoint_every_steps = to_long(a, v);
+      if (!(o.checkpoint_every_minutes > 0) && o.checkpoint_every_steps <= 0)
+        throw UsageError("--checkpoint-every must be > 0, got '" + v + "'");
     } else if (a == "--restart")
       o.restart = value();
     else if (a == "--overwrite")
@@ -122,6 +136,8 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
       throw UsageError("unexpected argument '" + a + "'");
   }
   if (o.case_path.empty() && o.restart.empty()) throw UsageError("run needs a CASE file");
+  if (!o.case_path.empty() && !o.restart.empty())
+    throw UsageError("give a CASE file or --restart, not both (a checkpoint holds its case)");
   return o;
 }
 

@@ -14,12 +14,15 @@ namespace mps {
 struct GridGeometry {
   real origin_x = 0, origin_y = 0, origin_z = 0;
   real inv_side = 1;
+  real limit_x = 0, limit_y = 0, limit_z = 0;  // the domain box's upper faces
   int nx = 1, ny = 1, nz = 1;
   int num_buckets() const { return nx * ny * nz; }
 };
 
-// Linear bucket number of a position, x fastest; -1 outside the grid.
+// Linear bucket number of a position, x fastest; -1 outside the domain box (the grid
+// itself, rounded up to whole buckets, reaches a little further).
 MPS_HD int bucket_of(Vec3 r, const GridGeometry& g) {
+  if (!(r.x < g.limit_x && r.y < g.limit_y && r.z < g.limit_z)) return -1;
   const real fx = (r.x - g.origin_x) * g.inv_side;
   const real fy = (r.y - g.origin_y) * g.inv_side;
   const real fz = (r.z - g.origin_z) * g.inv_side;

@@ -104,6 +104,14 @@ MPS_HD real pressure_from_density(real n, const StageConstants& k) {
 }
 
 // ---- Proc 3: number density (+ pressure, fused: P_i depends only on n_i) --------------
+// One pair's weight, zero outside the radius, for the particle itself and for inactive
+// neighbours; branch-free so that the CPU's SIMD loop vectorises it.
+template <class W>
+MPS_HD real density_pair(real r2, bool neighbour_active, real re) {
+  const bool inside = r2 > real(0) && r2 < re * re && neighbour_active;
+  return inside ? W::density(root(r2), re) : real(0);
+}
+
 template <class W>
 struct NumberDensityTerm {
   ParticleView p;
@@ -122,9 +130,7 @@ struct NumberDensityTerm {
   MPS_HD Self self(int i) const { return {p.pos[i], p.type[i]}; }
   MPS_HD Other other(int j) const { return {p.pos[j], p.type[j]}; }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
-    real r2 = norm2(o.r - s.r);
-    if (r2 == real(0) || r2 >= k.re_density * k.re_density || !is_active(o.type)) return;
-    acc += W::density(root(r2), k.re_density);
+    acc += density_pair<W>(norm2(o.r - s.r), is_active(o.type), k.re_density);
   }
   MPS_HD void finish(int i, const Self& s, Acc acc) const {
     p.number_density[i] = acc;

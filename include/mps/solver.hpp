@@ -49,7 +49,7 @@ const char* stage_name(int stage);
 class Solver {
  public:
   Solver(const Case& c, const SolverOptions& options);
-  virtual ~Solver() = default;
+  virtual ~Solver();
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
 
@@ -92,6 +92,8 @@ class Solver {
   const std::array<double, kNumStages>& stage_seconds() const { return stage_seconds_; }
   void reset_stage_seconds() { stage_seconds_.fill(0); }
   virtual std::string backend_name() const;
+  // Changes threads, schedule and engine between steps (benchmarks compare variants).
+  void set_options(const SolverOptions& options);
 
  protected:
   // Stages, in step order. Each acts on the particle arrays in place.
@@ -131,6 +133,7 @@ class Solver {
   void timed(Stage s, Fn&& fn);
   std::vector<int> sort_keys_, order_;
   double stage_t0_ = 0;
+  std::unique_ptr<struct SoaPositions> soa_;  // scratch of the SIMD density pass
 };
 
 // The solver for a backend; throws std::runtime_error where it is not available

@@ -26,6 +26,8 @@ double time_gpu_pass(Solver&, Stage, const std::string&, int) {
 
 std::unique_ptr<Solver> make_solver(Backend backend, const Case& c, const SolverOptions& options) {
   if (backend == Backend::kCuda) return make_cuda_solver(c, options);
+  if (!options.engine.empty() && options.engine != "opt1" && options.engine != "simd")
+    throw std::runtime_error("unknown CPU engine '" + options.engine + "' (opt1, simd)");
   return std::make_unique<Solver>(c, options);
 }
 

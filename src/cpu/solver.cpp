@@ -12,6 +12,7 @@
 #endif
 
 #include "cpu/bucket_loop.hpp"
+#include "cpu/number_density_simd.hpp"
 #include "mps/lattice.hpp"
 #include "mps/particle_update.hpp"
 
@@ -61,14 +62,22 @@ Solver::Solver(const Case& c, const SolverOptions& options)
       options_(options),
       k_(make_stage_constants(c.physics)),
       grid_(c.physics),
-      particles_(c.particles) {
+      particles_(c.particles),
+      soa_(std::make_unique<SoaPositions>()) {
+  set_options(options);
+  accel_.assign(particles_.size(), Vec3{});
+  min_pressure_.assign(particles_.size(), real(0));
+  dt_ = next_dt(max_fluid_speed());
+}
+
+Solver::~Solver() = default;
+
+void Solver::set_options(const SolverOptions& options) {
+  options_ = options;
 #ifdef _OPENMP
   if (options_.threads > 0) omp_set_num_threads(options_.threads);
   omp_set_schedule(omp_kind(options_.schedule), std::max(1, options_.chunk));
 #endif
-  accel_.assign(particles_.size(), Vec3{});
-  min_pressure_.assign(particles_.size(), real(0));
-  dt_ = next_dt(max_fluid_speed());
 }
 
 std::string Solver::backend_name() const {
@@ -209,6 +218,8 @@ void Solver::sort_by_bucket() {
 void Solver::neighbour_pass(Stage stage) {
   const ParticleView p = view();
   const BucketView g = grid_.view();
+  if (stage == kDensity && options_.engine != "opt1")
+    return number_density_simd(params_.scheme, p, k_, g, *soa_);
   with_weights(params_.scheme, [&](auto w) {
     using W = decltype(w);
     switch (stage) {

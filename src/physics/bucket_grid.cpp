@@ -25,6 +25,9 @@ BucketGrid::BucketGrid(const PhysicsParams& p) {
   geometry_.nx = cells_along(p.domain_min[0], p.domain_max[0], side_);
   geometry_.ny = cells_along(p.domain_min[1], p.domain_max[1], side_);
   geometry_.nz = p.dim == 3 ? cells_along(p.domain_min[2], p.domain_max[2], side_) : 1;
+  geometry_.limit_x = real(p.domain_max[0]);
+  geometry_.limit_y = real(p.domain_max[1]);
+  geometry_.limit_z = p.dim == 3 ? real(p.domain_max[2]) : real(0.5 * side_);
   const long total = long(geometry_.nx) * geometry_.ny * geometry_.nz;
   if (total > (1L << 30)) throw std::runtime_error("bucket grid too large: " + describe());
 

@@ -110,10 +110,16 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
   s.neighbour_pass(kGradient);
   compare("gradient", testing::oracle_gradient(c.particles, prm, pmin), at, accel);
 
-  s.neighbour_pass(kDensity);
+  // Both CPU density engines: the scalar bucket loop (opt1) and the SIMD rows (default).
   const std::vector<double> n = testing::oracle_density(c.particles, prm);
-  compare("number density", n, at,
-          [&](int k) { return double(s.host_particles().number_density[k]); });
+  for (const char* engine : {"opt1", "simd"}) {
+    SolverOptions o;
+    o.engine = engine;
+    s.set_options(o);
+    s.neighbour_pass(kDensity);
+    compare(std::string("number density ") + engine, n, at,
+            [&](int k) { return double(s.host_particles().number_density[k]); });
+  }
   const testing::OracleConstants k0 = testing::oracle_constants(prm);
   std::vector<double> pressure(n.size());
   for (std::size_t i = 0; i < n.size(); ++i)

@@ -1,0 +1,65 @@
+#include "mpi/gather.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <vector>
+
+namespace mps {
+namespace {
+
+// One field of every rank, in rank order, on root (counts in elements, per rank).
+template <class T>
+std::vector<T> gather_field(MPI_Comm comm, const std::vector<T>& local,
+                            const std::vector<int>& counts, int root) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  std::vector<int> sizes(counts.size()), offsets(counts.size(), 0);
+  for (std::size_t r = 0; r < counts.size(); ++r) sizes[r] = counts[r] * int(sizeof(T));
+  std::partial_sum(sizes.begin(), sizes.end() - 1, offsets.begin() + 1);
+  std::vector<T> all(rank == root ? std::accumulate(counts.begin(), counts.end(), std::size_t(0))
+                                  : 0);
+  MPI_Gatherv(local.data(), int(local.size() * sizeof(T)), MPI_BYTE, all.data(), sizes.data(),
+              offsets.data(), MPI_BYTE, root, comm);
+  return all;
+}
+
+template <class T>
+void apply_order(std::vector<T>& v, const std::vector<std::size_t>& order) {
+  std::vector<T> sorted(v.size());
+  for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = v[order[k]];
+  v.swap(sorted);
+}
+
+}  // namespace
+
+ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) {
+  int ranks = 1, rank = 0;
+  MPI_Comm_size(comm, &ranks);
+  MPI_Comm_rank(comm, &rank);
+  std::vector<int> counts(ranks, 0);
+  const int n = static_cast<int>(local.size());
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  ParticleSet all;
+  all.position = gather_field(comm, local.position, counts, root);
+  all.velocity = gather_field(comm, local.velocity, counts, root);
+  all.pressure = gather_field(comm, local.pressure, counts, root);
+  all.number_density = gather_field(comm, local.number_density, counts, root);
+  all.type = gather_field(comm, local.type, counts, root);
+  all.id = gather_field(comm, local.id, counts, root);
+  if (rank != root) return all;
+  // by id: files and comparisons that do not depend on the rank count
+  std::vector<std::size_t> order(all.size());
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return all.id[a] < all.id[b];
+  });
+  apply_order(all.position, order);
+  apply_order(all.velocity, order);
+  apply_order(all.pressure, order);
+  apply_order(all.number_density, order);
+  apply_order(all.type, order);
+  apply_order(all.id, order);
+  return all;
+}
+
+}  // namespace mps

@@ -1,0 +1,29 @@
+// One rank's part of a decomposed case: its slab's particles in a solver whose step
+// hooks are a HaloExchange.
+#pragma once
+
+#include <mpi.h>
+
+#include <memory>
+
+#include "mpi/halo_exchange.hpp"
+#include "mps/case.hpp"
+#include "mps/solver.hpp"
+
+namespace mps {
+
+// The slabs of c balanced by particle count over `ranks` ranks.
+Decomposition balanced_decomposition(const Case& c, int ranks);
+
+// Not collective (a rank may fail alone: agree before going on). c: the whole case,
+// which every rank generates; the solver holds the particles of rank's slab.
+std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, int rank,
+                                         Backend backend, const SolverOptions& options);
+
+// Collective: the exchange that becomes s's step hooks (s must outlive nothing of it:
+// destroy the solver first or reset its hooks). The first dt is made the smallest over
+// the ranks, each having seen only its own particles, so that all of them step alike.
+std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c,
+                                              const Decomposition& d, Solver& s);
+
+}  // namespace mps
