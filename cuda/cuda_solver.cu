@@ -74,6 +74,7 @@ void CudaSolver::Arrays::resize(std::size_t n) {
   pressure.resize(n);
   type.resize(n);
   id.resize(n);
+  pos4.resize(n);
 }
 
 CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
@@ -139,6 +140,7 @@ void CudaSolver::upload_state() {
   a.pressure.upload(particles_.pressure.data(), n, stream_);
   density_d_.upload(particles_.number_density.data(), n, stream_);
   sorter_ = std::make_unique<BucketSorter>(int(n), grid_.num_buckets());
+  pack_points(device_view(), stream_);
 }
 
 void CudaSolver::push_host(bool resized) {
@@ -154,6 +156,7 @@ void CudaSolver::push_host(bool resized) {
     a.type.upload(particles_.type.data(), n, stream_);
     a.id.upload(particles_.id.data(), n, stream_);
     density_d_.upload(particles_.number_density.data(), n, stream_);
+    pack_points(device_view(), stream_);
   }
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
@@ -170,6 +173,7 @@ ParticleView CudaSolver::device_view() {
   v.pos = a.pos.get();
   v.vel = a.vel.get();
   v.type = a.type.get();
+  v.pos4 = a.pos4.get();
   v.accel = accel_d_.get();
   v.pressure = a.pressure.get();
   v.number_density = density_d_.get();
@@ -201,8 +205,10 @@ void CudaSolver::sort_by_bucket() {
   Arrays& src = arrays_[current_];
   Arrays& dst = arrays_[1 - current_];
   gather_by_order(sorter_->order(), from.n,
-                  {src.pos.get(), src.vel.get(), src.pressure.get(), src.type.get(), src.id.get()},
-                  {dst.pos.get(), dst.vel.get(), dst.pressure.get(), dst.type.get(), dst.id.get()},
+                  {src.pos.get(), src.vel.get(), src.pressure.get(), src.type.get(), src.id.get(),
+                   src.pos4.get()},
+                  {dst.pos.get(), dst.vel.get(), dst.pressure.get(), dst.type.get(), dst.id.get(),
+                   dst.pos4.get()},
                   stream_);
   current_ = 1 - current_;
   MPS_CUDA_CHECK(cudaMemcpyAsync(h_inactive_, sorter_->count() + grid_.num_buckets(), sizeof(int),

@@ -53,6 +53,7 @@ class CudaSolver : public Solver {
     DeviceBuffer<real> pressure;
     DeviceBuffer<std::int8_t> type;
     DeviceBuffer<std::int64_t> id;
+    DeviceBuffer<Vec4> pos4;
     void resize(std::size_t n);
   };
   void upload_state();

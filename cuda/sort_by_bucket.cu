@@ -82,6 +82,14 @@ void gather_by_order(const int* order, int n, SortedFields from, SortedFields to
     to.pressure[i] = from.pressure[old];
     to.type[i] = from.type[old];
     to.id[i] = from.id[old];
+    const Vec3 r = from.pos[old];
+    to.pos4[i] = {r.x, r.y, r.z, real(from.type[old])};
+  });
+}
+
+void pack_points(const ParticleView& p, cudaStream_t stream) {
+  launch_per_particle(p.n, stream, "pack points", [=] __device__(int i) {
+    p.pos4[i] = {p.pos[i].x, p.pos[i].y, p.pos[i].z, real(p.type[i])};
   });
 }
 

@@ -36,7 +36,11 @@ struct SortedFields {
   real* pressure;
   std::int8_t* type;
   std::int64_t* id;
+  Vec4* pos4;  // written from pos and type
 };
+// Fills the packed position + type records from pos and type (after uploads).
+void pack_points(const ParticleView& p, cudaStream_t stream);
+
 void gather_by_order(const int* order, int n, SortedFields from, SortedFields to,
                      cudaStream_t stream);
 

@@ -86,6 +86,21 @@ struct StageConstants {
   real restitution = 0.2f, collision_distance = 0;  // absolute [m]
 };
 
+// A particle's position and type: on the GPU from the packed record (one 16-byte load),
+// on the CPU from the separate arrays.
+struct Point {
+  Vec3 r;
+  std::int8_t type;
+};
+MPS_HD Point point_of(const ParticleView& p, int j) {
+#if defined(__CUDA_ARCH__)
+  const Vec4 v = p.pos4[j];
+  return {{v.x, v.y, v.z}, static_cast<std::int8_t>(v.w)};
+#else
+  return {p.pos[j], p.type[j]};
+#endif
+}
+
 MPS_HD bool is_fluid(std::int8_t t) {
   return t == kFluid;
 }
@@ -128,7 +143,10 @@ struct NumberDensityTerm {
 
   MPS_HD bool applies(int i) const { return is_active(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.type[i]}; }
-  MPS_HD Other other(int j) const { return {p.pos[j], p.type[j]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, q.type};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     acc += density_pair<W>(norm2(o.r - s.r), is_active(o.type), k.re_density);
   }
@@ -154,7 +172,10 @@ struct ViscosityTerm {
 
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i]}; }
-  MPS_HD Other other(int j) const { return {p.pos[j], p.vel[j], p.type[j]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.vel[j], q.type};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     real r2 = norm2(o.r - s.r);
     if (r2 == real(0) || r2 >= k.re_laplacian * k.re_laplacian || !is_momentum_neighbour(o.type))
@@ -183,7 +204,10 @@ struct PFlowGradientTerm {
 
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
-  MPS_HD Other other(int j) const { return {p.pos[j], p.pressure[j], p.type[j]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.pressure[j], q.type};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
@@ -213,7 +237,10 @@ struct MinPressureTerm {
 
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
-  MPS_HD Other other(int j) const { return {p.pos[j], p.pressure[j], p.type[j]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.pressure[j], q.type};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     real r2 = norm2(o.r - s.r);
     if (r2 >= k.re_gradient * k.re_gradient || !is_momentum_neighbour(o.type)) return;
@@ -241,7 +268,10 @@ struct TextbookGradientTerm {
 
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.min_pressure[i]}; }
-  MPS_HD Other other(int j) const { return {p.pos[j], p.pressure[j], p.type[j]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.pressure[j], q.type};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
@@ -273,7 +303,10 @@ struct CollisionTerm {
 
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i]}; }
-  MPS_HD Other other(int j) const { return {p.pos[j], p.vel[j], p.type[j]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.vel[j], q.type};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);

@@ -6,11 +6,22 @@
 
 namespace mps {
 
+// Keeps the GPU's packed position + type record in step after an update.
+MPS_HD void sync_point(const ParticleView& p, int i) {
+#if defined(__CUDA_ARCH__)
+  p.pos4[i] = {p.pos[i].x, p.pos[i].y, p.pos[i].z, real(p.type[i])};
+#else
+  (void)p;
+  (void)i;
+#endif
+}
+
 // Proc 1 + 2: u* = u + dt (viscosity + g), r* = r + dt u*  (fluid only).
 MPS_HD void predict(const ParticleView& p, int i, Vec3 gravity, real dt) {
   if (!is_fluid(p.type[i])) return;
   p.vel[i] += dt * (p.accel[i] + gravity);
   p.pos[i] += dt * p.vel[i];
+  sync_point(p, i);
 }
 
 // Textbook collision: the velocity after collision (in accel) replaces u, and the
@@ -19,6 +30,7 @@ MPS_HD void apply_collision(const ParticleView& p, int i, real dt) {
   if (!is_fluid(p.type[i])) return;
   p.pos[i] += dt * (p.accel[i] - p.vel[i]);
   p.vel[i] = p.accel[i];
+  sync_point(p, i);
 }
 
 // Proc 5: u = u* - dt grad P / rho, r = r* + dt (u - u*) (accel = -grad P / rho).
@@ -29,6 +41,7 @@ MPS_HD void correct(const ParticleView& p, int i, real dt, const GridGeometry& g
   p.vel[i] += dt * p.accel[i];
   p.pos[i] += (dt * dt) * p.accel[i];
   if (bucket_of(p.pos[i], g) < 0) p.type[i] = kInactive;
+  sync_point(p, i);
 }
 
 // Squared speed of a fluid particle (0 for others); +inf when its state is not finite,

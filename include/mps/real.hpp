@@ -21,6 +21,12 @@ struct Vec3 {
   real x = 0, y = 0, z = 0;
 };
 
+// Position and type in one 16-byte record: the GPU's neighbour loads (one vector load
+// per candidate instead of four).
+struct alignas(4 * sizeof(real)) Vec4 {
+  real x = 0, y = 0, z = 0, w = 0;
+};
+
 MPS_HD Vec3 operator+(Vec3 a, Vec3 b) {
   return {a.x + b.x, a.y + b.y, a.z + b.z};
 }
