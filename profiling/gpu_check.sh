@@ -25,6 +25,10 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
   if want test; then
     run ctest --test-dir "$BUILD" -L gpu --output-on-failure -j 1
   fi
+  if want bench; then
+    run "$BUILD/profiling/mpsflow-bench" cases/dambreak.toml --steps 200 --cpu-steps ${CPU_STEPS:-200} \
+      --markdown "$OUT/bench.md" --json "$OUT/bench.json"
+  fi
   if want sanitize; then
     for tool in memcheck racecheck; do
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/tests/mps_tests_gpu" \
@@ -32,10 +36,6 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
         cases/dambreak_2d.toml --backend cuda --steps 20 --out "$BUILD/san_$tool" --overwrite --quiet
     done
-  fi
-  if want bench; then
-    run "$BUILD/profiling/mpsflow-bench" cases/dambreak.toml --steps 200 \
-      --markdown "$OUT/bench.md" --json "$OUT/bench.json"
   fi
   echo "gpu_check status: $status"
 } 2>&1 | tee "$LOG"
