@@ -19,8 +19,10 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
   date -u; git rev-parse --short HEAD 2>/dev/null || true
   nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.sm,clocks.max.sm --format=csv
   if want build || want all; then
-    run cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90
-    run cmake --build "$BUILD" -j 16
+    run cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 \
+      -DMPS_ENABLE_MPI="${MPS_ENABLE_MPI:-ON}"
+    # TARGETS: e.g. "mpsflow mps_tests_gpu mpsflow-bench" for a quicker build
+    run cmake --build "$BUILD" -j 16 ${TARGETS:+--target $TARGETS}
   fi
   if want test; then
     run ctest --test-dir "$BUILD" -L gpu --output-on-failure -j 1
