@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <nvtx3/nvToolsExt.h>
+
 #include "mps/cuda_backend.hpp"
 #include "per_particle.cuh"
 
@@ -255,11 +257,13 @@ real CudaSolver::max_fluid_speed() {
 
 void CudaSolver::stage_begin(Stage s) {
   if (s == kSort) collect_stage_times();
+  nvtxRangePushA(stage_name(s));  // Nsight Systems shows each stage by name
   MPS_CUDA_CHECK(cudaEventRecord(stage_events_[s][0], stream_));
 }
 
 void CudaSolver::stage_end(Stage s) {
   MPS_CUDA_CHECK(cudaEventRecord(stage_events_[s][1], stream_));
+  nvtxRangePop();
   stage_pending_[s] = true;
 }
 
