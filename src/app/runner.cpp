@@ -203,7 +203,8 @@ class Progress {
     std::snprintf(line, sizeof line,
                   "step %8ld  t %.4f / %.4f s  dt %.3e  %.1f steps/s  %ld active  ETA %.0f s",
                   s.step_count(), s.time(), end_, s.dt(), rate, s.active_count(), eta(s, rate));
-    std::cerr << (tty_ ? "\r" : "") << line << (tty_ ? "" : "\n") << std::flush;
+    // On a terminal, \r and "erase to the end of the line" rewrite the line in place.
+    std::cerr << (tty_ ? "\r" : "") << line << (tty_ ? "\033[K" : "\n") << std::flush;
     last_ = now;
     last_step_ = s.step_count();
   }
