@@ -71,6 +71,12 @@ Ceilings measure_gpu_ceilings() {
   return c;
 }
 
+double gpu_free_bytes() {
+  std::size_t free_bytes = 0, total = 0;
+  MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total));
+  return double(free_bytes);
+}
+
 double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int block_size) {
   auto* gpu = dynamic_cast<cuda::CudaSolver*>(&solver);
   if (!gpu) throw std::invalid_argument("time_gpu_pass needs the CUDA solver");

@@ -72,22 +72,26 @@ PassCount count_density_pass(Solver& s) {
   const ParticleSet& p = s.host_particles();
   const auto& buckets = s.grid().buckets();
   const double re2 = double(s.constants().re_density) * s.constants().re_density;
-  PassCount c;
-  for (const Bucket& b : buckets)
+  const int stencil = s.grid().stencil();
+  double candidates = 0, pairs = 0, particles = 0;
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : candidates, pairs, particles)
+  for (std::size_t bi = 0; bi < buckets.size(); ++bi) {
+    const Bucket& b = buckets[bi];
     for (int i = b.first; i < b.first + b.count; ++i) {
       if (p.type[i] == kInactive) continue;
-      c.particles += 1;
-      for (int k = 0; k < s.grid().stencil(); ++k) {
+      particles += 1;
+      for (int k = 0; k < stencil; ++k) {
         if (b.neighbour[k] < 0) continue;
         const Bucket& o = buckets[b.neighbour[k]];
-        c.candidates += o.count;
+        candidates += o.count;
         for (int j = o.first; j < o.first + o.count; ++j) {
           const double r2 = norm2(p.position[j] - p.position[i]);
-          c.pairs += (r2 > 0 && r2 < re2 && p.type[j] != kInactive);
+          pairs += (r2 > 0 && r2 < re2 && p.type[j] != kInactive);
         }
       }
     }
-  return c;
+  }
+  return {candidates, pairs, particles};
 }
 
 // Floor of the density pass: 8 flops per candidate (3 sub, 1 mul, 2 fma, compare),
@@ -116,12 +120,15 @@ struct Report {
   std::vector<Row> rows;
   std::map<std::string, double> step_stage_ms;
   double step_ms = 0, step_floor = 0;
+  double gpu_bytes_per_particle = 0;
 };
 
 void run_gpu(const Case& c, const Options& o, Report& r) {
   r.card = cuda_device_description();
   r.ceilings = bench::measure_gpu_ceilings();
+  const double free_before = bench::gpu_free_bytes();
   auto s = make_solver(Backend::kCuda, c, {});
+  r.gpu_bytes_per_particle = (free_before - bench::gpu_free_bytes()) / double(c.particles.size());
   s->update_output_fields();
   r.count = count_density_pass(*s);
   const struct {
@@ -216,6 +223,11 @@ std::string markdown(const Report& r, const Options& o) {
       m << "- | -";
     m << " |\n";
   }
+  if (r.step_ms > 0)
+    m << "\nwhole step (median): " << std::setprecision(4) << r.step_ms
+      << " ms = " << std::setprecision(3) << double(r.particles) / (r.step_ms * 1e-3)
+      << " particle-steps/s; GPU memory " << std::setprecision(0) << r.gpu_bytes_per_particle
+      << " bytes per particle\n";
   if (!r.step_stage_ms.empty()) {
     m << "\nGPU step per stage (CUDA events, mean ms over the steps):\n\n| stage | ms "
          "|\n|---|---|\n";

@@ -16,6 +16,9 @@ struct Ceilings {
 // Measured on the current device (median of repeated runs, CUDA events).
 Ceilings measure_gpu_ceilings();
 
+// Free device memory now [bytes].
+double gpu_free_bytes();
+
 // Milliseconds of one neighbour pass on the solver's current state with another
 // engine (CUDA events around the launch); the solver's own engine is kept.
 double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int block_size);

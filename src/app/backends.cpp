@@ -18,6 +18,7 @@ std::unique_ptr<Solver> make_cuda_solver(const Case&, const SolverOptions&) {
 }
 namespace bench {
 Ceilings measure_gpu_ceilings() { throw std::runtime_error("no CUDA backend in this build"); }
+double gpu_free_bytes() { return 0; }
 double time_gpu_pass(Solver&, Stage, const std::string&, int) {
   throw std::runtime_error("no CUDA backend in this build");
 }
