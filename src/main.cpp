@@ -6,6 +6,9 @@
 #include <vector>
 
 #include "app/runner.hpp"
+#ifdef MPS_HAVE_MPI
+#include "mpi/distributed_run.hpp"
+#endif
 
 namespace {
 
@@ -143,14 +146,29 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
 
 }  // namespace
 
+// Under mpirun with several ranks the run is decomposed (src/mpi); one rank runs alone.
+int run(const mps::RunOptions& options, int ranks) {
+#ifdef MPS_HAVE_MPI
+  if (ranks > 1) return mps::run_distributed(options);
+#endif
+  (void)ranks;
+  return mps::run_case(options);
+}
+
 int main(int argc, char** argv) {
+#ifdef MPS_HAVE_MPI
+  mps::MpiSession mpi(&argc, &argv);  // finalises when main returns
+  const int ranks = mpi.size();
+#else
+  const int ranks = 1;
+#endif
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::cout << kUsage;
     return args.empty() ? 1 : 0;
   }
   try {
-    if (args[0] == "run") return mps::run_case(parse_run({args.begin() + 1, args.end()}));
+    if (args[0] == "run") return run(parse_run({args.begin() + 1, args.end()}), ranks);
     throw UsageError("unknown command '" + args[0] + "'");
   } catch (const UsageError& e) {
     std::cerr << "mpsflow: " << e.what() << "\n\n" << kUsage;

@@ -36,13 +36,15 @@ Decomposition Decomposition::balanced(const std::vector<long>& counts, int ranks
   long total = 0;
   for (long c : counts) total += c;
   if (total == 0) return d;
-  // Cut r goes where the running count first reaches r/ranks of the total, kept far
-  // enough from both ends that every slab has a column.
+  // Cut r goes at the column face where the running count comes nearest r/ranks of
+  // the total, kept far enough from both ends that every slab has a column.
   long running = 0;
   int column = 0;
   for (int r = 1; r < ranks; ++r) {
     const long target = (total * r + ranks / 2) / ranks;
-    while (column < columns && running + counts[column] <= target) running += counts[column++];
+    while (column < columns && running < target) running += counts[column++];
+    if (column > 0 && target - (running - counts[column - 1]) < running - target)
+      running -= counts[--column];  // the cut before the last column lands nearer
     const int lo = d.cuts_[r - 1] + 1, hi = columns - (ranks - r);
     d.cuts_[r] = std::clamp(column, lo, hi);
     while (column < d.cuts_[r]) running += counts[column++];
@@ -79,7 +81,7 @@ std::string Decomposition::describe(const std::vector<long>& counts) const {
 std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g) {
   std::vector<long> counts(g.nx, 0);
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (is_active(p.type[i])) ++counts[column_of(p.position[i], g)];
+    if (is_active(p.type[i])) counts[column_of(p.position[i], g)] += is_fluid(p.type[i]) ? 3 : 1;
   return counts;
 }
 

@@ -19,13 +19,12 @@ class Decomposition {
  public:
   // Equal-width slabs; throws std::invalid_argument when columns < ranks.
   Decomposition(int columns, int ranks);
-  // Slabs holding about the same number of particles; counts[c] = particles in column c.
+  // Slabs of about the same count; counts[c]: the work in column c (column_counts).
   static Decomposition balanced(const std::vector<long>& counts, int ranks);
   // Explicit cuts: 0 = cuts[0] < cuts[1] < ... < cuts[ranks] = columns.
   explicit Decomposition(std::vector<int> cuts);
 
   int ranks() const { return static_cast<int>(cuts_.size()) - 1; }
-  int columns() const { return cuts_.back(); }
   int first_column(int rank) const { return cuts_[rank]; }
   int end_column(int rank) const { return cuts_[rank + 1]; }
   const std::vector<int>& cuts() const { return cuts_; }
@@ -33,15 +32,16 @@ class Decomposition {
   // Neighbour passes a migration needs to move every particle from its owner under
   // `before` to its owner here (at least 1, for the motion within a step).
   int passes_from(const Decomposition& before) const;
-  // "x columns [0,12) [12,30) ..." with the particle count of each slab.
+  // "x columns [0,12) 3400 [12,30) 3380 ...": each slab with its count.
   std::string describe(const std::vector<long>& counts) const;
 
  private:
   std::vector<int> cuts_;
 };
 
-// Particles per bucket column: the histogram the slabs are balanced by (inactive ones
-// excluded: they cost nothing in the neighbour stages).
+// Work per bucket column, the histogram the slabs are balanced by: a fluid particle
+// counts 3 (it is a target of the density, viscosity and gradient stages), a wall or
+// dummy particle 1 (density only), an inactive one 0.
 std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g);
 // The particles of p in rank's slab.
 ParticleSet slab_particles(const ParticleSet& p, const Decomposition& d, const GridGeometry& g,

@@ -89,8 +89,9 @@ void prepare_output(const fs::path& out, bool overwrite) {
   for (const auto& e : fs::directory_iterator(out)) {
     if (!is_run_output(e.path())) continue;
     if (!overwrite)
-      throw std::runtime_error("output folder '" + out.string() +
-                               "' already holds a run; pass --overwrite to replace it, or --out DIR");
+      throw std::runtime_error(
+          "output folder '" + out.string() +
+          "' already holds a run; pass --overwrite to replace it, or --out DIR");
     fs::remove(e.path());
   }
 }
@@ -118,8 +119,8 @@ std::string summary(const Case& c, const Solver& s, const World& w, const std::s
     << " wall, " << p.count(kDummy) << " dummy\n"
     << "buckets   " << s.grid().describe() << "\n"
     << "dt        " << s.dt() << " s (" << (c.physics.dt_fixed > 0 ? "fixed" : "adaptive") << ")\n"
-    << "ranks     " << w.size << " x " << omp_threads() << " threads, backend "
-    << s.backend_name() << "\n"
+    << "ranks     " << w.size << " x " << omp_threads() << " threads, backend " << s.backend_name()
+    << "\n"
     << "slabs     " << slabs << " (rebalanced every " << kRebalanceEvery << " steps)\n";
   return o.str();
 }
@@ -279,8 +280,8 @@ void DistributedRun::report(double wall) {
               << "halo: " << halo.str() << "\n";
   std::ofstream log(out_ / "run.log");
   log << "mpsflow " << MPS_VERSION << " (commit " << MPS_GIT_COMMIT << ")\n"
-      << head_ << "\noutcome   " << outcome_ << "\nsteps     " << s.step_count()
-      << "\ntime      " << s.time() << " s\nwall      " << wall << " s\nhalo      " << halo.str()
+      << head_ << "\noutcome   " << outcome_ << "\nsteps     " << s.step_count() << "\ntime      "
+      << s.time() << " s\nwall      " << wall << " s\nhalo      " << halo.str()
       << "\n\nrebalances:\n";
   for (const std::string& line : rebalances_) log << "  " << line << "\n";
   log << "\nseconds per stage (slowest rank):\n";

@@ -50,9 +50,8 @@ ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) 
   // by id: files and comparisons that do not depend on the rank count
   std::vector<std::size_t> order(all.size());
   std::iota(order.begin(), order.end(), std::size_t(0));
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return all.id[a] < all.id[b];
-  });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return all.id[a] < all.id[b]; });
   apply_order(all.position, order);
   apply_order(all.velocity, order);
   apply_order(all.pressure, order);

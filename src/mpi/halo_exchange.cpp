@@ -126,7 +126,10 @@ void HaloExchange::at(Point point, Solver& solver) {
     case kAfterPredict:
     case kAfterCollision:
       refresh<Motion>(
-          solver, [&](int i) { return Motion{p.position[i], p.velocity[i]}; },
+          solver,
+          [&](int i) {
+            return Motion{p.position[i], p.velocity[i]};
+          },
           [&](int i, const Motion& m) {
             p.position[i] = m.pos;
             p.velocity[i] = m.vel;
@@ -134,7 +137,10 @@ void HaloExchange::at(Point point, Solver& solver) {
       return;
     case kAfterDensity:
       refresh<Pressure>(
-          solver, [&](int i) { return Pressure{p.pressure[i], p.number_density[i]}; },
+          solver,
+          [&](int i) {
+            return Pressure{p.pressure[i], p.number_density[i]};
+          },
           [&](int i, const Pressure& q) {
             p.pressure[i] = q.pressure;
             p.number_density[i] = q.number_density;

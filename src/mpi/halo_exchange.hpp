@@ -17,8 +17,7 @@ namespace mps {
 class HaloExchange : public StepHooks {
  public:
   // id_count: one more than the largest particle id of the whole run (ids index arrays).
-  HaloExchange(MPI_Comm comm, const Decomposition& d, const GridGeometry& g,
-               std::int64_t id_count);
+  HaloExchange(MPI_Comm comm, const Decomposition& d, const GridGeometry& g, std::int64_t id_count);
   ~HaloExchange() override;
   HaloExchange(const HaloExchange&) = delete;
   HaloExchange& operator=(const HaloExchange&) = delete;
@@ -34,7 +33,6 @@ class HaloExchange : public StepHooks {
   ParticleSet owned(Solver& solver);
 
   const Decomposition& decomposition() const { return d_; }
-  std::size_t halo_size() const { return halo_ids_[0].size() + halo_ids_[1].size(); }
   // Wall-clock seconds spent in the hooks and reductions since construction.
   double seconds() const { return seconds_; }
 

@@ -15,8 +15,8 @@ std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, 
   return make_solver(backend, local, options);
 }
 
-std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c,
-                                              const Decomposition& d, Solver& s) {
+std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
+                                              Solver& s) {
   auto exchange = std::make_unique<HaloExchange>(comm, d, s.grid().geometry(),
                                                  std::int64_t(c.particles.size()));
   double dt = s.dt();

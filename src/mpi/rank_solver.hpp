@@ -20,10 +20,10 @@ Decomposition balanced_decomposition(const Case& c, int ranks);
 std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, int rank,
                                          Backend backend, const SolverOptions& options);
 
-// Collective: the exchange that becomes s's step hooks (s must outlive nothing of it:
-// destroy the solver first or reset its hooks). The first dt is made the smallest over
-// the ranks, each having seen only its own particles, so that all of them step alike.
-std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c,
-                                              const Decomposition& d, Solver& s);
+// Collective: the exchange that becomes s's step hooks (keep it alive while s steps).
+// The first dt is made the smallest over the ranks, each having seen only its own
+// particles, so that all of them step alike.
+std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
+                                              Solver& s);
 
 }  // namespace mps

@@ -1,0 +1,44 @@
+// A decomposed run matches the single-rank run: same particles, same active count,
+// positions within float tolerance (the sums run in another order across a boundary,
+// and the flow amplifies the rounding differences).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "mpi_support.hpp"
+#include "mps/pair_terms.hpp"
+
+namespace mps::test {
+namespace {
+
+struct Scenario {
+  const char* file;
+  long steps;
+  double tolerance_l0;  // largest position difference allowed, in units of l0
+};
+
+void expect_equivalent(const Scenario& sc) {
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + sc.file);
+  const ParticleSet want = world_rank() == 0 ? run_single(c, sc.steps) : ParticleSet{};
+  const Decomposition d = balanced_decomposition(c, world_size());
+  const ParticleSet got = run_decomposed(c, d, sc.steps, 50);
+  if (world_rank() != 0) return;
+  expect_ids_complete(got, c.particles.size());
+  const Difference diff = compare(got, want);
+  EXPECT_EQ(diff.type_mismatches, 0);
+  EXPECT_EQ(got.size() - got.count(kInactive), want.size() - want.count(kInactive));
+  EXPECT_LE(diff.max_position, sc.tolerance_l0 * c.physics.l0);
+  std::printf("%s, %d ranks, %ld steps: largest position difference %.3g l0\n", sc.file,
+              world_size(), sc.steps, diff.max_position / c.physics.l0);
+}
+
+TEST(RankEquivalence, DambreakSmall) {
+  expect_equivalent({"dambreak_small.toml", 200, 1e-3});
+}
+
+TEST(RankEquivalence, Dambreak2d) {
+  expect_equivalent({"dambreak_2d.toml", 1000, 1e-2});
+}
+
+}  // namespace
+}  // namespace mps::test
