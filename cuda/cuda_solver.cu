@@ -1,6 +1,7 @@
 #include "cuda_solver.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
@@ -34,7 +35,17 @@ std::string cuda_device_description() {
   return s.str();
 }
 
+// Under mpirun each rank takes the GPU of its node-local rank (round robin, so several
+// ranks share a GPU when there are fewer GPUs than ranks).
+void select_device_for_rank() {
+  const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_RANK");
+  const int devices = cuda_device_count();
+  if (local == nullptr || devices == 0) return;
+  MPS_CUDA_CHECK(cudaSetDevice(std::atoi(local) % devices));
+}
+
 std::unique_ptr<Solver> make_cuda_solver(const Case& c, const SolverOptions& options) {
+  select_device_for_rank();
   return std::make_unique<cuda::CudaSolver>(c, options);
 }
 
