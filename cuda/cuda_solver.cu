@@ -70,11 +70,14 @@ EngineConfig engine_config(const SolverOptions& o) {
   } else if (o.engine == "opt1") {
     cfg.engine = Engine::kOpt1;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
+  } else if (o.engine == "thread") {
+    cfg.engine = Engine::kThread;
+    cfg.block_size = o.block_size > 0 ? o.block_size : 128;
   } else if (o.engine == "opt2") {
     cfg.engine = Engine::kOpt2;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
   } else {
-    throw std::runtime_error("unknown CUDA engine '" + o.engine + "' (opt1, opt2, warp)");
+    throw std::runtime_error("unknown CUDA engine '" + o.engine + "' (opt1, opt2, warp, thread)");
   }
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
@@ -131,7 +134,7 @@ CudaSolver::~CudaSolver() {
 }
 
 std::string CudaSolver::backend_name() const {
-  static const char* names[] = {"opt1", "opt2", "warp"};
+  static const char* names[] = {"opt1", "opt2", "warp", "thread"};
   std::ostringstream s;
   s << "cuda (" << cuda_device_description() << "; engine " << names[int(cfg_.engine)] << ", block "
     << cfg_.block_size << ")";
@@ -199,8 +202,8 @@ StageArgs CudaSolver::args() {
   StageArgs a;
   a.p = device_view();
   a.k = k_;
-  a.g = {sorter_->first(), sorter_->count(), neighbours_d_.get(), grid_.num_buckets(),
-         grid_.stencil()};
+  a.g = {sorter_->first(),       sorter_->count(),    neighbours_d_.get(), sorter_->sorted_keys(),
+         int(particles_.size()), grid_.num_buckets(), grid_.stencil()};
   a.cfg = cfg_;
   a.scheme = params_.scheme;
   a.stream = stream_;

@@ -3,6 +3,8 @@
 //   opt2  the paper's optimisation 2: one block per bucket, one thread per particle, the
 //         27 neighbour buckets' data staged in shared memory (the paper's 16,200-byte
 //         budget), in chunks when a bucket outgrows the block or the buffer;
+//   thread  one thread per particle over the 9 contiguous row ranges of its 3x3x3
+//         buckets: the straightforward baseline (performance.md's 107 us pass);
 //   warp  one warp per bucket, each particle's candidates split over a group of lanes
 //         (fills the lanes opt2 leaves idle with ~10 particles per bucket), partial sums
 //         combined by warp shuffles.
@@ -22,12 +24,14 @@ namespace mps::cuda {
 struct DeviceBuckets {
   const int* first = nullptr;
   const int* count = nullptr;
-  const int* neighbours = nullptr;  // 27 per bucket, -1 past the grid edge
+  const int* neighbours = nullptr;          // 27 per bucket, -1 past the grid edge
+  const int* bucket_of_particle = nullptr;  // sorted keys: each particle's bucket
+  int num_particles = 0;
   int num_buckets = 0;
   int stencil = 27;
 };
 
-enum class Engine { kOpt1, kOpt2, kWarp };
+enum class Engine { kOpt1, kOpt2, kWarp, kThread };
 
 struct EngineConfig {
   Engine engine = Engine::kWarp;
@@ -120,6 +124,43 @@ __device__ __forceinline__ void shuffle_combine(MinAcc& a, int lane_mask) {
   combine(a, MinAcc{__shfl_xor_sync(0xffffffffu, a.value, lane_mask)});
 }
 
+// The x-neighbours of a bucket are consecutive bucket numbers, so after the sort each row
+// of three buckets is one contiguous particle range: 9 ranges (3 in 2D), empty past the
+// grid edge.
+__device__ __forceinline__ void row_ranges(const DeviceBuckets& g, int b, int (&begin)[9],
+                                           int (&end)[9]) {
+  const int rows = g.stencil / 3;
+  const int* nbr = g.neighbours + 27 * b;
+#pragma unroll
+  for (int r = 0; r < 9; ++r) {
+    begin[r] = end[r] = 0;
+    if (r >= rows) continue;
+    const int centre = nbr[3 * r + 1];
+    if (centre < 0) continue;
+    const int left = nbr[3 * r] < 0 ? centre : nbr[3 * r];
+    const int right = nbr[3 * r + 2] < 0 ? centre : nbr[3 * r + 2];
+    begin[r] = g.first[left];
+    end[r] = g.first[right] + g.count[right];
+  }
+}
+
+// ---- thread ----------------------------------------------------------------------------
+template <class Term>
+__global__ void thread_kernel(Term term, DeviceBuckets g) {
+  const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
+  if (i >= g.num_particles) return;
+  const int b = g.bucket_of_particle[i];
+  if (b >= g.num_buckets || !term.applies(i)) return;  // the sentinel bucket: inactive
+  int row_begin[9], row_end[9];
+  row_ranges(g, b, row_begin, row_end);
+  const auto self = term.self(i);
+  typename Term::Acc acc{};
+#pragma unroll
+  for (int r = 0; r < 9; ++r)
+    for (int j = row_begin[r]; j < row_end[r]; ++j) term.add(acc, self, term.other(j));
+  term.finish(i, self, acc);
+}
+
 // Lanes per particle: the largest power of two with lanes * count <= 32.
 __device__ __forceinline__ int lanes_per_particle(int count) {
   int lanes = 32;
@@ -135,22 +176,8 @@ __global__ void warp_kernel(Term term, DeviceBuckets g) {
   const int first = g.first[warp], count = g.count[warp];
   if (count == 0) return;
 
-  // The x-neighbours of a bucket are consecutive bucket numbers, so after the sort each
-  // row of three buckets is one contiguous particle range: 9 ranges (3 in 2D).
   int row_begin[9], row_end[9];
-  const int rows = g.stencil / 3;
-  const int* nbr = g.neighbours + 27 * warp;
-#pragma unroll
-  for (int r = 0; r < 9; ++r) {
-    row_begin[r] = row_end[r] = 0;
-    if (r >= rows) continue;
-    const int centre = nbr[3 * r + 1];
-    if (centre < 0) continue;
-    const int left = nbr[3 * r] < 0 ? centre : nbr[3 * r];
-    const int right = nbr[3 * r + 2] < 0 ? centre : nbr[3 * r + 2];
-    row_begin[r] = g.first[left];
-    row_end[r] = g.first[right] + g.count[right];
-  }
+  row_ranges(g, warp, row_begin, row_end);
 
   const int lanes = lanes_per_particle(count);
   const int per_pass = 32 / lanes;
@@ -184,6 +211,10 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
       break;
     case Engine::kOpt2:
       opt2_kernel<<<g.num_buckets, block, 0, stream>>>(term, g);
+      break;
+    case Engine::kThread:
+      if (g.num_particles > 0)
+        thread_kernel<<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
       break;
     case Engine::kWarp: {
       const int warps_per_block = block / 32;

@@ -17,6 +17,7 @@ class BucketSorter {
   // num_buckets and are marked inactive), sort, ranges. Afterwards order()[new] = old.
   void sort(const ParticleView& p, const GridGeometry& g, cudaStream_t stream);
   const int* order() const { return index_out_.get(); }
+  const int* sorted_keys() const { return keys_out_.get(); }
   // Ranges of buckets 0..num_buckets; the last one holds the inactive particles.
   const int* first() const { return first_.get(); }
   const int* count() const { return count_.get(); }

@@ -135,10 +135,15 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
     const char* engine;
     int block;
     const char* label;
-  } variants[] = {{"opt1", 64, "GPU opt 1 (64)"},        {"opt2", 16, "GPU opt 2: 16"},
-                  {"opt2", 32, "GPU opt 2: 32"},         {"opt2", 64, "GPU opt 2: 64"},
-                  {"opt2", 128, "GPU opt 2: 128"},       {"warp", 64, "GPU warp/bucket: 64"},
-                  {"warp", 128, "GPU warp/bucket: 128"}, {"warp", 256, "GPU warp/bucket: 256"}};
+  } variants[] = {{"opt1", 64, "GPU opt 1 (64)"},
+                  {"opt2", 16, "GPU opt 2: 16"},
+                  {"opt2", 32, "GPU opt 2: 32"},
+                  {"opt2", 64, "GPU opt 2: 64"},
+                  {"opt2", 128, "GPU opt 2: 128"},
+                  {"warp", 64, "GPU warp/bucket: 64"},
+                  {"warp", 128, "GPU warp/bucket: 128"},
+                  {"warp", 256, "GPU warp/bucket: 256"},
+                  {"thread", 128, "GPU thread/particle, rows (baseline): 128"}};
   std::vector<Row> rows;
   for (const auto& v : variants) {
     rows.push_back({"density", v.label, {}, density_floor_ms(r.count, r.ceilings)});

@@ -29,8 +29,8 @@ struct EngineCase {
   int block;
 };
 
-const EngineCase kEngines[] = {{"opt1", 64}, {"opt2", 16}, {"opt2", 32}, {"opt2", 64},
-                               {"opt2", 128}, {"warp", 128}, {"warp", 256}};
+const EngineCase kEngines[] = {{"opt1", 64},  {"opt2", 16},  {"opt2", 32},  {"opt2", 64},
+                               {"opt2", 128}, {"warp", 128}, {"warp", 256}, {"thread", 128}};
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
@@ -103,8 +103,8 @@ void compare_stage(const Case& c, Stage stage, const EngineCase& e, const std::s
     err = max_error(cpu.host_accel(), gpu->host_accel(), pc.type, true);
   }
   EXPECT_LT(err, kTol);
-  std::cout << "  " << what << " " << stage_name(stage) << " " << engine_label(e)
-            << " max rel err " << err << "\n";
+  std::cout << "  " << what << " " << stage_name(stage) << " " << engine_label(e) << " max rel err "
+            << err << "\n";
 }
 
 std::vector<Stage> stages_of(Scheme s) {
@@ -200,8 +200,12 @@ void compare_runs(const std::string& name, int steps, double position_tol) {
 
 // Chaotic flows amplify float rounding: after a few hundred steps single particles may
 // differ by a fraction of l0 while the flow agrees; the bound is half a spacing.
-TEST_F(CudaTest, DamBreakSmallRunMatchesCpu) { compare_runs("dambreak_small.toml", 300, 0.5); }
-TEST_F(CudaTest, TextbookRunMatchesCpu) { compare_runs("textbook_dambreak.toml", 300, 0.5); }
+TEST_F(CudaTest, DamBreakSmallRunMatchesCpu) {
+  compare_runs("dambreak_small.toml", 300, 0.5);
+}
+TEST_F(CudaTest, TextbookRunMatchesCpu) {
+  compare_runs("textbook_dambreak.toml", 300, 0.5);
+}
 
 }  // namespace
 }  // namespace mps
