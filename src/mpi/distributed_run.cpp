@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -30,7 +31,16 @@ namespace fs = std::filesystem;
 
 namespace mps {
 
-MpiSession::MpiSession(int* argc, char*** argv) {
+// A plain `mpsflow run` (not started by a launcher) stays out of MPI: a singleton
+// MPI_Init costs start-up time and installs its own signal handlers.
+bool started_by_mpi_launcher() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"})
+    if (std::getenv(v) != nullptr) return true;
+  return false;
+}
+
+MpiSession::MpiSession(int* argc, char*** argv) : active_(started_by_mpi_launcher()) {
+  if (!active_) return;
   int provided = 0;
   MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
   MPI_Comm_size(MPI_COMM_WORLD, &size_);
@@ -38,7 +48,7 @@ MpiSession::MpiSession(int* argc, char*** argv) {
 }
 
 MpiSession::~MpiSession() {
-  MPI_Finalize();
+  if (active_) MPI_Finalize();
 }
 
 namespace {

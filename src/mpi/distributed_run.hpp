@@ -18,6 +18,7 @@ class MpiSession {
   int rank() const { return rank_; }
 
  private:
+  bool active_;
   int size_ = 1, rank_ = 0;
 };
 

@@ -25,13 +25,16 @@ class RunRestart : public RunTest {
     }
     EXPECT_EQ(xdmf_entries(b), int(snaps_b.size()));
   }
-  // Signals a run of 900 steps after 250 ms: it must checkpoint the current step and
+  // Signals a run of 900 steps while it steps: it must checkpoint the current step and
   // exit with 128 + signal; the restart then runs to the end.
   void interrupt_and_restart(int sig) {
     const pid_t pid =
         spawn(dir_, {"run", kCases + "/dambreak_2d.toml", "--threads", "1", "--quiet", "--out",
                      "parts", "--set", "output.interval=0.01", "--steps", "900"});
-    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    // Signal once the run is stepping (its second snapshot exists), however slow the
+    // machine is: a signal during start-up is not what this test is about.
+    for (int wait = 0; wait < 3000 && !fs::exists(dir_ / "parts" / "snap_000001.h5"); ++wait)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     kill(pid, sig);
     const int code = exit_code(pid);
     if (code == 0) GTEST_SKIP() << "the run finished before the signal";
