@@ -44,13 +44,15 @@ MPS_HD void combine(MinAcc& a, MinAcc b) {
 // negative inside the support; re/r + r/re - 2 vanishes at re and is the weakly
 // compressible MPS kernel of Shakibaeinia & Jin, so we take that as the paper's.
 struct PFlowWeights {
+  // re/r + r/re - 2 and re/r - r/re, over one common denominator: one division per
+  // pair instead of two (the division dominates the pair's cost on CPU and GPU).
   template <class T>
   MPS_HD static T density(T r, T re) {
-    return re / r + r / re - T(2);
+    return (re * re + r * r) / (re * r) - T(2);
   }
   template <class T>
   MPS_HD static T gradient(T r, T re) {
-    return re / r - r / re;
+    return (re * re - r * r) / (re * r);
   }
   template <class T>
   MPS_HD static T laplacian(T r, T re) {
