@@ -3,7 +3,8 @@
 # the halo-exchange cost per step (the time inside the HaloExchange hooks, waiting on
 # neighbours included, of the slowest rank).
 #
-# usage: profiling/mpi_bench.sh [STEPS] [CASE]    (MPSFLOW=path/to/mpsflow to override)
+# usage: profiling/mpi_bench.sh [STEPS] [CASE]    (MPSFLOW=path/to/mpsflow to override;
+#        CONFIGS="1x2 2x1" ranks x threads, default "1x1 1x2 2x1")
 set -euo pipefail
 steps=${1:-300}
 case_file=${2:-cases/dambreak_small.toml}
@@ -27,10 +28,8 @@ run() {
   wall=$(sed -n 's/^done: .*, \([0-9.e+-]*\) s wall$/\1/p' "$log")
   halo=$(sed -n 's/^halo: \([0-9.e+-]*\) ms\/step.*/\1/p' "$log")
   printf "%-22s %8.2f ms/step   halo %s ms/step\n" "$ranks rank(s) x $threads thread(s)" \
-    "$(echo "$wall * 1000 / $steps" | bc -l)" "${halo:--}"
+    "$(awk -v w="$wall" -v s="$steps" 'BEGIN { print w * 1000 / s }')" "${halo:--}"
 }
 
 echo "$case_file, $steps steps, $(nproc) cores"
-run 1 1
-run 1 2
-run 2 1
+for c in ${CONFIGS:-1x1 1x2 2x1}; do run "${c%x*}" "${c#*x}"; done
