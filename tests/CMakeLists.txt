@@ -9,6 +9,7 @@ function(mps_test_suite name label)
   endif()
   add_executable(${name} ${sources} ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
+  target_compile_options(${name} PRIVATE ${MPS_WARNINGS})
   target_link_libraries(${name} PRIVATE mps_app GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MPS_BINARY_DIR="${CMAKE_BINARY_DIR}")
