@@ -62,7 +62,11 @@ std::size_t device_bytes_needed(std::size_t n, std::size_t buckets) {
 
 EngineConfig engine_config(const SolverOptions& o) {
   EngineConfig cfg;
-  if (o.engine.empty() || o.engine == "warp") {
+  if (o.engine.empty() || o.engine == "thread") {
+    // The fastest measured density pass on an H100 (profiling/RESULTS.md): the default.
+    cfg.engine = Engine::kThread;
+    cfg.block_size = o.block_size > 0 ? o.block_size : 128;
+  } else if (o.engine == "warp") {
     cfg.engine = Engine::kWarp;
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
     if (cfg.block_size % 32 != 0 || cfg.block_size > 1024)
@@ -70,9 +74,6 @@ EngineConfig engine_config(const SolverOptions& o) {
   } else if (o.engine == "opt1") {
     cfg.engine = Engine::kOpt1;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
-  } else if (o.engine == "thread") {
-    cfg.engine = Engine::kThread;
-    cfg.block_size = o.block_size > 0 ? o.block_size : 128;
   } else if (o.engine == "opt2") {
     cfg.engine = Engine::kOpt2;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;

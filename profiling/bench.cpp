@@ -130,7 +130,10 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
   auto s = make_solver(Backend::kCuda, c, {});
   r.gpu_bytes_per_particle = (free_before - bench::gpu_free_bytes()) / double(c.particles.size());
   s->update_output_fields();
-  r.count = count_density_pass(*s);
+  // The work count needs host bucket ranges: a CPU solver on the same initial state.
+  Solver counter(c, {});
+  counter.update_output_fields();
+  r.count = count_density_pass(counter);
   const struct {
     const char* engine;
     int block;

@@ -20,7 +20,8 @@ options:
   --backend auto|cpu|cuda   default auto: cuda when a GPU is present, else cpu
   --threads N               OpenMP threads of the CPU path (default: all)
   --schedule dynamic|static|guided[,CHUNK]   OpenMP schedule of loop-1 (default dynamic,1)
-  --engine NAME             CUDA neighbour engine (opt1, opt2, ...; default: fastest)
+  --engine NAME             neighbour engine: cuda opt1, opt2, warp, thread (default
+                            thread); cpu density opt1 or simd (default simd)
   --block-size N            CUDA block size of opt2 (16, 32, 64, 128)
   --end-time T              physical end time [s] (default: the case's time.end; kept
                             in the case text, so a restart runs to the same end)

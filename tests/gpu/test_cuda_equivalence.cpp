@@ -81,6 +81,7 @@ double max_error(const std::vector<T>& cpu, const std::vector<T>& gpu,
 void compare_stage(const Case& c, Stage stage, const EngineCase& e, const std::string& what) {
   SCOPED_TRACE(what + " stage " + stage_name(stage) + " engine " + engine_label(e));
   SolverOptions cpu_opt;
+  cpu_opt.engine = "opt1";  // the scalar reference (the SIMD path has its own oracle test)
   SolverOptions gpu_opt;
   gpu_opt.engine = e.engine;
   gpu_opt.block_size = e.block;
@@ -95,8 +96,13 @@ void compare_stage(const Case& c, Stage stage, const EngineCase& e, const std::s
   ASSERT_EQ(pc.id, pg.id) << "the stable sorts by bucket must give the same order";
   double err = 0;
   if (stage == kDensity) {
-    err = std::max(max_error(pc.number_density, pg.number_density, pc.type, false),
-                   max_error(pc.pressure, pg.pressure, pc.type, false));
+    err = max_error(pc.number_density, pg.number_density, pc.type, false);
+    // P = rho c^2 (n - n0) / n0 amplifies n's rounding where n ~ n0: judge it against
+    // rho c^2, the pressure of a relative compression of one.
+    const double rho_c2 = double(cpu.constants().rho) * cpu.constants().c * cpu.constants().c;
+    for (std::size_t i = 0; i < pc.size(); ++i)
+      if (pc.type[i] != kInactive)
+        err = std::max(err, std::abs(double(pc.pressure[i]) - pg.pressure[i]) / rho_c2);
   } else if (stage == kMinPressure) {
     err = max_error(cpu.host_min_pressure(), gpu->host_min_pressure(), pc.type, true);
   } else {
