@@ -139,25 +139,6 @@ bool continues_folder(const RunOptions& opt, const fs::path& out) {
   return !opt.restart.empty() && fs::equivalent(out, restart_folder(opt), ec);
 }
 
-std::string summary(const Case& c, const Solver& s) {
-  const ParticleSet& p = c.particles;
-  const StageConstants& k = s.constants();
-  std::ostringstream o;
-  o << "case      " << c.name << " (" << c.source_path << "), " << c.physics.dim << "D, scheme "
-    << to_string(c.physics.scheme) << "\n"
-    << "particles " << p.size() << ": " << p.count(kFluid) << " fluid, " << p.count(kWall)
-    << " wall, " << p.count(kDummy) << " dummy\n"
-    << "buckets   " << s.grid().describe() << "\n"
-    << "radii     density " << k.re_density << " m, gradient " << k.re_gradient << " m, laplacian "
-    << k.re_laplacian << " m\n"
-    << "n0        density " << k.n0_density << ", gradient " << k.n0_gradient << ", laplacian "
-    << k.n0_laplacian << "; lambda0 " << k.lambda0 << " m^2\n"
-    << "c         " << k.c << " m/s, dt " << s.dt() << " s ("
-    << (c.physics.dt_fixed > 0 ? "fixed" : "adaptive") << ")\n"
-    << "backend   " << s.backend_name() << "\n";
-  return o.str();
-}
-
 // Keeps the newest two checkpoints of the folder, including those of an earlier,
 // interrupted part of the run.
 class CheckpointKeeper {
@@ -507,7 +488,7 @@ int run_case(const RunOptions& opt) {
   const fs::path out = output_folder(opt, c);
   if (const int code = prepare_output(opt, out); code != 0) return code;
   Solver& s = *solver;
-  const std::string head = summary(c, s);
+  const std::string head = run_summary(c, s) + "backend   " + s.backend_name() + "\n";
   if (!opt.quiet) std::cout << head << std::flush;
   write_log_head(out, in.restart,
                  head + "device    " + device_text(backend) + "\n" + options_text(opt, out), c);
@@ -534,6 +515,24 @@ int run_case(const RunOptions& opt) {
   write_log_result(out, s, first_step, seconds_since(t0), outcome,
                    domain_exits(s.host_particles(), c.physics));
   return code;
+}
+
+std::string run_summary(const Case& c, const Solver& s) {
+  const ParticleSet& p = c.particles;
+  const StageConstants& k = s.constants();
+  std::ostringstream o;
+  o << "case      " << c.name << " (" << c.source_path << "), " << c.physics.dim << "D, scheme "
+    << to_string(c.physics.scheme) << "\n"
+    << "particles " << p.size() << ": " << p.count(kFluid) << " fluid, " << p.count(kWall)
+    << " wall, " << p.count(kDummy) << " dummy\n"
+    << "buckets   " << s.grid().describe() << "\n"
+    << "radii     density " << k.re_density << " m, gradient " << k.re_gradient << " m, laplacian "
+    << k.re_laplacian << " m\n"
+    << "n0        density " << k.n0_density << ", gradient " << k.n0_gradient << ", laplacian "
+    << k.n0_laplacian << "; lambda0 " << k.lambda0 << " m^2\n"
+    << "c         " << k.c << " m/s, dt " << s.dt() << " s ("
+    << (c.physics.dt_fixed > 0 ? "fixed" : "adaptive") << ")\n";
+  return o.str();
 }
 
 }  // namespace mps

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "mps/case.hpp"
 #include "mps/solver.hpp"
 
 namespace mps {
@@ -25,6 +26,9 @@ struct RunOptions {
   long checkpoint_every_steps = 0;
   double checkpoint_every_minutes = 0;
 };
+
+// The start-up summary: particles by type, buckets, radii, n0, lambda0, c, dt.
+std::string run_summary(const Case& c, const Solver& s);
 
 // Runs a case to its end; returns the process exit code (0 success). Errors are printed
 // to stderr with the file, key and reason.

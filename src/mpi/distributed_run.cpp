@@ -121,16 +121,9 @@ int omp_threads() {
 }
 
 std::string summary(const Case& c, const Solver& s, const World& w, const std::string& slabs) {
-  const ParticleSet& p = c.particles;
   std::ostringstream o;
-  o << "case      " << c.name << " (" << c.source_path << "), " << c.physics.dim << "D, scheme "
-    << to_string(c.physics.scheme) << "\n"
-    << "particles " << p.size() << ": " << p.count(kFluid) << " fluid, " << p.count(kWall)
-    << " wall, " << p.count(kDummy) << " dummy\n"
-    << "buckets   " << s.grid().describe() << "\n"
-    << "dt        " << s.dt() << " s (" << (c.physics.dt_fixed > 0 ? "fixed" : "adaptive") << ")\n"
-    << "ranks     " << w.size << " x " << omp_threads() << " threads, backend " << s.backend_name()
-    << "\n"
+  o << run_summary(c, s) << "ranks     " << w.size << " x " << omp_threads() << " threads, backend "
+    << s.backend_name() << "\n"
     << "slabs     " << slabs << " (rebalanced every " << kRebalanceEvery << " steps)\n";
   return o.str();
 }
