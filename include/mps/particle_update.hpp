@@ -34,13 +34,15 @@ MPS_HD void apply_collision(const ParticleView& p, int i, real dt) {
 }
 
 // Proc 5: u = u* - dt grad P / rho, r = r* + dt (u - u*) (accel = -grad P / rho).
-// A fluid particle that leaves the domain, or whose state is no longer finite,
-// becomes inactive.
 MPS_HD void correct(const ParticleView& p, int i, real dt, const GridGeometry& g) {
   if (!is_fluid(p.type[i])) return;
   p.vel[i] += dt * p.accel[i];
   p.pos[i] += (dt * dt) * p.accel[i];
-  if (bucket_of(p.pos[i], g) < 0) p.type[i] = kInactive;
+  // A particle that left the domain becomes inactive; one whose state is no longer finite
+  // stays fluid, so that the step's speed check reports the fault and stops the run.
+  const real s = norm2(p.pos[i]) + norm2(p.vel[i]);
+  const bool finite = s == s && s <= real(3.0e38);
+  if (finite && bucket_of(p.pos[i], g) < 0) p.type[i] = kInactive;
   sync_point(p, i);
 }
 
