@@ -158,9 +158,10 @@ struct NumberDensityTerm {
   }
 };
 
-// ---- Proc 1: viscosity Laplacian, result in accel ------------------------------------
-template <class W>
-struct ViscosityTerm {
+// ---- what the momentum stages read ---------------------------------------------------
+// Terms over fluid particles whose neighbours carry a velocity (viscosity, collision) or
+// a pressure (gradients, minimum pressure): the loads, written once.
+struct VelocityTermBase {
   ParticleView p;
   StageConstants k;
   struct Self {
@@ -170,14 +171,38 @@ struct ViscosityTerm {
     Vec3 r, u;
     std::int8_t type;
   };
-  using Acc = Vec3;
-
   MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i]}; }
   MPS_HD Other other(int j) const {
     const Point q = point_of(p, j);
     return {q.r, p.vel[j], q.type};
   }
+};
+
+struct PressureTermBase {
+  ParticleView p;
+  StageConstants k;
+  struct Self {
+    Vec3 r;
+    real pressure;
+  };
+  struct Other {
+    Vec3 r;
+    real pressure;
+    std::int8_t type;
+  };
+  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.pressure[j], q.type};
+  }
+};
+
+// ---- Proc 1: viscosity Laplacian, result in accel ------------------------------------
+template <class W>
+struct ViscosityTerm : VelocityTermBase {
+  using Acc = Vec3;
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     real r2 = norm2(o.r - s.r);
     if (r2 == real(0) || r2 >= k.re_laplacian * k.re_laplacian || !is_momentum_neighbour(o.type))
@@ -190,26 +215,8 @@ struct ViscosityTerm {
 };
 
 // ---- Proc 4 (paper): gradient with (P_i + P_j), accel = -grad P / rho ------------------
-struct PFlowGradientTerm {
-  ParticleView p;
-  StageConstants k;
-  struct Self {
-    Vec3 r;
-    real pressure;
-  };
-  struct Other {
-    Vec3 r;
-    real pressure;
-    std::int8_t type;
-  };
+struct PFlowGradientTerm : PressureTermBase {
   using Acc = Vec3;
-
-  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
-  MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
-  MPS_HD Other other(int j) const {
-    const Point q = point_of(p, j);
-    return {q.r, p.pressure[j], q.type};
-  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
@@ -223,26 +230,8 @@ struct PFlowGradientTerm {
 };
 
 // ---- textbook: minimum pressure among the neighbours (and itself) ----------------------
-struct MinPressureTerm {
-  ParticleView p;
-  StageConstants k;
-  struct Self {
-    Vec3 r;
-    real pressure;
-  };
-  struct Other {
-    Vec3 r;
-    real pressure;
-    std::int8_t type;
-  };
+struct MinPressureTerm : PressureTermBase {
   using Acc = MinAcc;
-
-  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
-  MPS_HD Self self(int i) const { return {p.pos[i], p.pressure[i]}; }
-  MPS_HD Other other(int j) const {
-    const Point q = point_of(p, j);
-    return {q.r, p.pressure[j], q.type};
-  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     real r2 = norm2(o.r - s.r);
     if (r2 >= k.re_gradient * k.re_gradient || !is_momentum_neighbour(o.type)) return;
@@ -254,34 +243,17 @@ struct MinPressureTerm {
 };
 
 // ---- textbook: gradient with the minimum pressure, accel = -grad P / rho --------------
-struct TextbookGradientTerm {
-  ParticleView p;
-  StageConstants k;
-  struct Self {
-    Vec3 r;
-    real min_pressure;
-  };
-  struct Other {
-    Vec3 r;
-    real pressure;
-    std::int8_t type;
-  };
+struct TextbookGradientTerm : PressureTermBase {
   using Acc = Vec3;
-
-  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
+  // The particle's own pressure in this sum is its neighbourhood's minimum.
   MPS_HD Self self(int i) const { return {p.pos[i], p.min_pressure[i]}; }
-  MPS_HD Other other(int j) const {
-    const Point q = point_of(p, j);
-    return {q.r, p.pressure[j], q.type};
-  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
     if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_momentum_neighbour(o.type))
       return;
     acc +=
-        ((o.pressure - s.min_pressure) * TextbookWeights::gradient(root(r2), k.re_gradient) / r2) *
-        d;
+        ((o.pressure - s.pressure) * TextbookWeights::gradient(root(r2), k.re_gradient) / r2) * d;
   }
   MPS_HD void finish(int i, const Self&, Acc acc) const {
     p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
@@ -291,24 +263,8 @@ struct TextbookGradientTerm {
 // ---- textbook: collision of approaching pairs closer than collision_distance ----------
 // Jacobi style: every new velocity from the old ones; the result (the velocity after
 // collision) goes to accel and is applied by the caller. Equal masses for all types.
-struct CollisionTerm {
-  ParticleView p;
-  StageConstants k;
-  struct Self {
-    Vec3 r, u;
-  };
-  struct Other {
-    Vec3 r, u;
-    std::int8_t type;
-  };
+struct CollisionTerm : VelocityTermBase {
   using Acc = Vec3;  // velocity change
-
-  MPS_HD bool applies(int i) const { return is_fluid(p.type[i]); }
-  MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i]}; }
-  MPS_HD Other other(int j) const {
-    const Point q = point_of(p, j);
-    return {q.r, p.vel[j], q.type};
-  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
