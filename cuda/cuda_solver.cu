@@ -142,39 +142,42 @@ std::string CudaSolver::backend_name() const {
   return s.str();
 }
 
+// Copies the host particle arrays into the current device arrays, or back.
+void CudaSolver::transfer(bool to_device) {
+  const std::size_t n = particles_.size();
+  Arrays& a = arrays_[current_];
+  auto copy = [&](auto& device, auto& host) {
+    if (to_device)
+      device.upload(host.data(), n, stream_);
+    else
+      device.download(host.data(), n, stream_);
+  };
+  copy(a.pos, particles_.position);
+  copy(a.vel, particles_.velocity);
+  copy(a.pressure, particles_.pressure);
+  copy(a.type, particles_.type);
+  copy(a.id, particles_.id);
+  copy(density_d_, particles_.number_density);
+  if (to_device) pack_points(device_view(), stream_);
+}
+
 void CudaSolver::upload_state() {
   const std::size_t n = particles_.size();
   for (Arrays& a : arrays_) a.resize(n);
   current_ = 0;
-  Arrays& a = arrays_[0];
-  a.pos.upload(particles_.position.data(), n, stream_);
-  a.vel.upload(particles_.velocity.data(), n, stream_);
-  a.type.upload(particles_.type.data(), n, stream_);
-  a.id.upload(particles_.id.data(), n, stream_);
   accel_d_.resize(n);
   density_d_.resize(n);
   min_pressure_d_.resize(n);
-  a.pressure.upload(particles_.pressure.data(), n, stream_);
-  density_d_.upload(particles_.number_density.data(), n, stream_);
   sorter_ = std::make_unique<BucketSorter>(int(n), grid_.num_buckets());
-  pack_points(device_view(), stream_);
+  transfer(true);
 }
 
 void CudaSolver::push_host(bool resized) {
   Solver::push_host(resized);
-  if (resized) {
+  if (resized)
     upload_state();
-  } else {
-    const std::size_t n = particles_.size();
-    Arrays& a = arrays_[current_];
-    a.pos.upload(particles_.position.data(), n, stream_);
-    a.vel.upload(particles_.velocity.data(), n, stream_);
-    a.pressure.upload(particles_.pressure.data(), n, stream_);
-    a.type.upload(particles_.type.data(), n, stream_);
-    a.id.upload(particles_.id.data(), n, stream_);
-    density_d_.upload(particles_.number_density.data(), n, stream_);
-    pack_points(device_view(), stream_);
-  }
+  else
+    transfer(true);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
 
@@ -314,14 +317,7 @@ void CudaSolver::neighbour_pass(Stage stage) {
 
 const ParticleSet& CudaSolver::host_particles() {
   collect_stage_times();
-  const std::size_t n = particles_.size();
-  Arrays& a = arrays_[current_];
-  a.pos.download(particles_.position.data(), n, stream_);
-  a.vel.download(particles_.velocity.data(), n, stream_);
-  a.type.download(particles_.type.data(), n, stream_);
-  a.id.download(particles_.id.data(), n, stream_);
-  a.pressure.download(particles_.pressure.data(), n, stream_);
-  density_d_.download(particles_.number_density.data(), n, stream_);
+  transfer(false);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
   return particles_;
 }

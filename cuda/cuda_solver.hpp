@@ -57,6 +57,7 @@ class CudaSolver : public Solver {
     void resize(std::size_t n);
   };
   void upload_state();
+  void transfer(bool to_device);
   void collect_stage_times();
   void upload_dt();
   StageArgs args();
