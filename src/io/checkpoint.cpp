@@ -46,20 +46,6 @@ void write_state(hid_t f, const CheckpointState& s) {
   write_string(f, "case_path", s.case_path);
 }
 
-void write_particles(hid_t f, const ParticleSet& p) {
-  const std::size_t n = p.size();
-  if (p.velocity.size() != n || p.pressure.size() != n || p.number_density.size() != n ||
-      p.type.size() != n || p.id.size() != n) {
-    throw IoError("particle arrays have different lengths");
-  }
-  h5::write_dataset<real>(f, "position", p.position.data(), n, 3);
-  h5::write_dataset<real>(f, "velocity", p.velocity.data(), n, 3);
-  h5::write_dataset<real>(f, "pressure", p.pressure.data(), n);
-  h5::write_dataset<real>(f, "number_density", p.number_density.data(), n);
-  h5::write_dataset<std::int8_t>(f, "type", p.type.data(), n);
-  h5::write_dataset<std::int64_t>(f, "id", p.id.data(), n);
-}
-
 // The marker and real size come first: a foreign file or another build's checkpoint
 // must be refused before any of its data is trusted.
 void check_format(hid_t f) {
@@ -129,7 +115,7 @@ void write_checkpoint(const std::string& path, const ParticleSet& particles,
   try {
     h5::Handle file = h5::create_file(tmp);
     write_state(file.get(), state);
-    write_particles(file.get(), particles);
+    h5::write_particles(file.get(), particles);
     file.close("the file");
     h5::commit_file(tmp, path);
   } catch (const IoError& e) {

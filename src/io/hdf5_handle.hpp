@@ -120,6 +120,21 @@ void write_dataset(hid_t file, const std::string& name, const void* data, std::s
   }
 }
 
+// The particle datasets shared by snapshots and checkpoints, in the solver's real type.
+inline void write_particles(hid_t file, const ParticleSet& p) {
+  const std::size_t n = p.size();
+  if (p.velocity.size() != n || p.pressure.size() != n || p.number_density.size() != n ||
+      p.type.size() != n || p.id.size() != n) {
+    throw IoError("particle arrays have different lengths");
+  }
+  write_dataset<real>(file, "position", p.position.data(), n, 3);
+  write_dataset<real>(file, "velocity", p.velocity.data(), n, 3);
+  write_dataset<real>(file, "pressure", p.pressure.data(), n);
+  write_dataset<real>(file, "number_density", p.number_density.data(), n);
+  write_dataset<std::int8_t>(file, "type", p.type.data(), n);
+  write_dataset<std::int64_t>(file, "id", p.id.data(), n);
+}
+
 inline Handle open_dataset(hid_t file, const std::string& name) {
   if (H5Lexists(file, name.c_str(), H5P_DEFAULT) <= 0) throw IoError("no dataset " + name);
   return checked(H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose,

@@ -23,25 +23,11 @@ std::string snapshot_name(int index) {
   return name;
 }
 
-void check_sizes(const ParticleSet& p) {
-  const std::size_t n = p.size();
-  if (p.velocity.size() != n || p.pressure.size() != n || p.number_density.size() != n ||
-      p.type.size() != n || p.id.size() != n) {
-    throw IoError("particle arrays have different lengths");
-  }
-}
-
 void write_snapshot_file(const std::string& path, const ParticleSet& p, const SnapshotInfo& info,
                          int dim) {
   h5::Handle file = h5::create_file(path);
   const hid_t f = file.get();
-  const std::size_t n = p.size();
-  h5::write_dataset<real>(f, "position", p.position.data(), n, 3);
-  h5::write_dataset<real>(f, "velocity", p.velocity.data(), n, 3);
-  h5::write_dataset<real>(f, "pressure", p.pressure.data(), n);
-  h5::write_dataset<real>(f, "number_density", p.number_density.data(), n);
-  h5::write_dataset<std::int8_t>(f, "type", p.type.data(), n);
-  h5::write_dataset<std::int64_t>(f, "id", p.id.data(), n);
+  h5::write_particles(f, p);
   h5::write_attribute<double>(f, "time", info.time);
   h5::write_attribute<std::int64_t>(f, "step", info.step);
   h5::write_attribute<double>(f, "dt", info.dt);
@@ -121,7 +107,6 @@ std::string SnapshotWriter::write(const ParticleSet& particles, const SnapshotIn
   const std::string path = (fs::path(dir_) / file).string();
   const std::string tmp = path + ".tmp";
   try {
-    check_sizes(particles);
     write_snapshot_file(tmp, particles, info, dim_);
     h5::commit_file(tmp, path);
   } catch (const IoError& e) {
