@@ -71,6 +71,9 @@ EngineConfig engine_config(const SolverOptions& o) {
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
     if (cfg.block_size % 32 != 0 || cfg.block_size > 1024)
       throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
+  } else if (o.engine == "list") {
+    cfg.engine = Engine::kList;
+    cfg.block_size = o.block_size > 0 ? o.block_size : 128;
   } else if (o.engine == "opt1") {
     cfg.engine = Engine::kOpt1;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
@@ -78,7 +81,8 @@ EngineConfig engine_config(const SolverOptions& o) {
     cfg.engine = Engine::kOpt2;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
   } else {
-    throw std::runtime_error("unknown CUDA engine '" + o.engine + "' (opt1, opt2, warp, thread)");
+    throw std::runtime_error("unknown CUDA engine '" + o.engine +
+                             "' (opt1, opt2, warp, thread, list)");
   }
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
@@ -109,7 +113,7 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
   }
   MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   MPS_CUDA_CHECK(cudaMallocHost(&h_dt_, sizeof(double)));
-  MPS_CUDA_CHECK(cudaMallocHost(&h_max_bits_, sizeof(unsigned int)));
+  MPS_CUDA_CHECK(cudaMallocHost(&h_max_bits_, 2 * sizeof(unsigned int)));
   MPS_CUDA_CHECK(cudaMallocHost(&h_inactive_, sizeof(int)));
   std::vector<int> table(27 * std::size_t(grid_.num_buckets()));
   for (int b = 0; b < grid_.num_buckets(); ++b)
@@ -117,7 +121,8 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
   neighbours_d_.resize(table.size());
   neighbours_d_.upload(table.data(), table.size(), stream_);
   dt_d_.resize(1);
-  max_bits_d_.resize(1);
+  max_bits_d_.resize(2);
+  list_skin_ = real(grid_.side() * params_.bucket_skin / (1 + params_.bucket_skin));
   for (auto& pair : stage_events_)
     for (cudaEvent_t& e : pair) MPS_CUDA_CHECK(cudaEventCreate(&e));
   upload_state();
@@ -135,7 +140,7 @@ CudaSolver::~CudaSolver() {
 }
 
 std::string CudaSolver::backend_name() const {
-  static const char* names[] = {"opt1", "opt2", "warp", "thread"};
+  static const char* names[] = {"opt1", "opt2", "warp", "thread", "list"};
   std::ostringstream s;
   s << "cuda (" << cuda_device_description() << "; engine " << names[int(cfg_.engine)] << ", block "
     << cfg_.block_size << ")";
@@ -158,7 +163,10 @@ void CudaSolver::transfer(bool to_device) {
   copy(a.type, particles_.type);
   copy(a.id, particles_.id);
   copy(density_d_, particles_.number_density);
-  if (to_device) pack_points(device_view(), stream_);
+  if (to_device) {
+    pack_points(device_view(), stream_);
+    needs_sort_ = true;  // the host may have changed the order
+  }
 }
 
 void CudaSolver::upload_state() {
@@ -169,6 +177,7 @@ void CudaSolver::upload_state() {
   density_d_.resize(n);
   min_pressure_d_.resize(n);
   sorter_ = std::make_unique<BucketSorter>(int(n), grid_.num_buckets());
+  sorted_pos_d_.resize(n);
   transfer(true);
 }
 
@@ -202,12 +211,29 @@ ParticleView CudaSolver::device_view() {
   return v;
 }
 
+DeviceBuckets CudaSolver::device_buckets() {
+  return {sorter_->first(),       sorter_->count(),    neighbours_d_.get(), sorter_->sorted_keys(),
+          int(particles_.size()), grid_.num_buckets(), grid_.stencil(),     list_.view()};
+}
+
+void CudaSolver::set_engine(const EngineConfig& cfg) {
+  cfg_ = cfg;
+  // The displacement check needs the positions of the last sort.
+  if (uses_list() && !sorted_pos_valid_) needs_sort_ = true;
+}
+
+void CudaSolver::ensure_list() {
+  if (!uses_list() || !list_stale_) return;
+  list_.build(device_view(), device_buckets(), real(grid_.side()), stream_);
+  list_stale_ = false;
+}
+
 StageArgs CudaSolver::args() {
+  ensure_list();
   StageArgs a;
   a.p = device_view();
   a.k = k_;
-  a.g = {sorter_->first(),       sorter_->count(),    neighbours_d_.get(), sorter_->sorted_keys(),
-         int(particles_.size()), grid_.num_buckets(), grid_.stencil()};
+  a.g = device_buckets();
   a.cfg = cfg_;
   a.scheme = params_.scheme;
   a.stream = stream_;
@@ -219,7 +245,10 @@ void CudaSolver::upload_dt() {
   dt_d_.upload(h_dt_, 1, stream_);
 }
 
+// The list engine keeps the order (and the list) while every particle is within half
+// the skin of where the last sort found it; the other engines sort every step.
 void CudaSolver::sort_by_bucket() {
+  if (uses_list() && !needs_sort_) return;
   const ParticleView from = device_view();
   sorter_->sort(from, grid_.geometry(), stream_);
   Arrays& src = arrays_[current_];
@@ -231,6 +260,14 @@ void CudaSolver::sort_by_bucket() {
                    dst.pos4.get()},
                   stream_);
   current_ = 1 - current_;
+  sorted_pos_valid_ = uses_list();
+  if (sorted_pos_valid_)
+    MPS_CUDA_CHECK(cudaMemcpyAsync(sorted_pos_d_.get(), dst.pos4.get(), from.n * sizeof(Vec4),
+                                   cudaMemcpyDeviceToDevice, stream_));
+  needs_sort_ = false;
+  list_stale_ = true;
+  ++sort_count_;
+  ensure_list();
   MPS_CUDA_CHECK(cudaMemcpyAsync(h_inactive_, sorter_->count() + grid_.num_buckets(), sizeof(int),
                                  cudaMemcpyDeviceToHost, stream_));
 }
@@ -263,14 +300,20 @@ void CudaSolver::gradient_and_correct() {
 }
 
 real CudaSolver::max_fluid_speed() {
-  launch_max_speed2(args(), max_bits_d_.get());
-  max_bits_d_.download(h_max_bits_, 1, stream_);
+  launch_max_speed2(args(), uses_list() ? sorted_pos_d_.get() : nullptr, max_bits_d_.get());
+  max_bits_d_.download(h_max_bits_, 2, stream_);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
   active_ = long(particles_.size()) - *h_inactive_;
-  float max2 = 0;
+  float max2[2] = {};
   static_assert(sizeof(float) == sizeof(unsigned int));
-  std::memcpy(&max2, h_max_bits_, sizeof max2);
-  return real(std::sqrt(double(max2)));
+  std::memcpy(max2, h_max_bits_, sizeof max2);
+  const double speed = std::sqrt(double(max2[0]));
+  // Sort again before a pair within re could be missing from the lists: two particles
+  // approach by at most twice the largest displacement, and the next step moves each
+  // by about dt * speed (doubled for the step's acceleration).
+  const double reach = std::sqrt(double(max2[1])) + 2 * next_dt(real(speed)) * speed;
+  if (2 * reach >= list_skin_) needs_sort_ = true;
+  return real(speed);
 }
 
 void CudaSolver::stage_begin(Stage s) {

@@ -9,6 +9,7 @@
 #include "device_buffer.hpp"
 #include "mps/solver.hpp"
 #include "neighbour_engines.cuh"
+#include "neighbour_list.hpp"
 #include "sort_by_bucket.hpp"
 #include "stages.hpp"
 
@@ -33,8 +34,13 @@ class CudaSolver : public Solver {
 
   // For benchmarks: the stream every stage runs on, and the engine in use.
   cudaStream_t stream() const { return stream_; }
-  void set_engine(const EngineConfig& cfg) { cfg_ = cfg; }
+  void set_engine(const EngineConfig& cfg);
   const EngineConfig& engine() const { return cfg_; }
+  // The list engine's list for the current order (built if the last sort made it stale).
+  void ensure_list();
+  // Sorts (with list builds) since construction: the list engine sorts only when a
+  // particle may have moved half the skin.
+  long sort_count() const { return sort_count_; }
 
  protected:
   void sort_by_bucket() override;
@@ -46,6 +52,7 @@ class CudaSolver : public Solver {
   real max_fluid_speed() override;
   void stage_begin(Stage s) override;
   void stage_end(Stage s) override;
+  void request_sort() override { needs_sort_ = true; }
 
  private:
   struct Arrays {
@@ -61,7 +68,9 @@ class CudaSolver : public Solver {
   void collect_stage_times();
   void upload_dt();
   StageArgs args();
+  DeviceBuckets device_buckets();
   ParticleView device_view();
+  bool uses_list() const { return cfg_.engine == Engine::kList; }
 
   cudaStream_t stream_ = nullptr;
   EngineConfig cfg_;
@@ -73,9 +82,15 @@ class CudaSolver : public Solver {
   DeviceBuffer<double> dt_d_;
   DeviceBuffer<unsigned int> max_bits_d_;
   std::unique_ptr<BucketSorter> sorter_;
+  // List engine: positions at the last sort, the list, and when to sort again.
+  NeighbourList list_;
+  DeviceBuffer<Vec4> sorted_pos_d_;
+  real list_skin_ = 0;  // [m] the bucket side less the largest radius
+  bool needs_sort_ = true, list_stale_ = true, sorted_pos_valid_ = false;
+  long sort_count_ = 0;
   // Pinned host scalars for the asynchronous copies of dt, max speed, inactive count.
   double* h_dt_ = nullptr;
-  unsigned int* h_max_bits_ = nullptr;
+  unsigned int* h_max_bits_ = nullptr;  // [0] speed^2, [1] displacement^2
   int* h_inactive_ = nullptr;
   cudaEvent_t stage_events_[kNumStages][2] = {};
   bool stage_pending_[kNumStages] = {};

@@ -85,6 +85,7 @@ double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int
   o.block_size = block_size;
   const cuda::EngineConfig keep = gpu->engine();
   gpu->set_engine(cuda::engine_config(o));
+  gpu->ensure_list();  // a list engine's build is not part of its pass
   cudaEvent_t a, b;
   MPS_CUDA_CHECK(cudaEventCreate(&a));
   MPS_CUDA_CHECK(cudaEventCreate(&b));
@@ -98,6 +99,12 @@ double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int
   cudaEventDestroy(b);
   gpu->set_engine(keep);
   return ms;
+}
+
+long gpu_sort_count(Solver& solver) {
+  auto* gpu = dynamic_cast<cuda::CudaSolver*>(&solver);
+  if (!gpu) throw std::invalid_argument("gpu_sort_count needs the CUDA solver");
+  return gpu->sort_count();
 }
 
 }  // namespace mps::bench

@@ -1,4 +1,5 @@
-// Proc 6 input: the largest fluid speed, by a block reduction and one atomic per block.
+// Proc 6 input: the largest fluid speed, by a block reduction and one atomic per block;
+// for the list engine also the largest fluid displacement since the last sort.
 #include <cub/block/block_reduce.cuh>
 
 #include "mps/particle_update.hpp"
@@ -9,23 +10,38 @@ namespace {
 
 constexpr int kBlock = 256;
 
-__global__ void max_speed2_kernel(ParticleView p, unsigned int* d_max_bits) {
+__device__ real displacement2(const ParticleView& p, const Vec4* ref, int i) {
+  if (ref == nullptr || !is_fluid(p.type[i])) return real(0);
+  const Vec3 r = p.pos[i];
+  const Vec4 q = ref[i];
+  return norm2(Vec3{r.x - q.x, r.y - q.y, r.z - q.z});
+}
+
+__global__ void max_speed2_kernel(ParticleView p, const Vec4* ref, unsigned int* d_max_bits) {
   using Reduce = cub::BlockReduce<real, kBlock>;
   __shared__ typename Reduce::TempStorage temp;
-  real v = 0;
+  const auto max = [](real a, real b) { return fmax(a, b); };
+  real v = 0, d = 0;
   for (int i = int(blockIdx.x * blockDim.x + threadIdx.x); i < p.n;
-       i += int(gridDim.x * blockDim.x))
+       i += int(gridDim.x * blockDim.x)) {
     v = fmax(v, fluid_speed2(p, i));
-  const real block_max = Reduce(temp).Reduce(v, [](real a, real b) { return fmax(a, b); });
-  if (threadIdx.x == 0) atomicMax(d_max_bits, __float_as_uint(float(block_max)));
+    d = fmax(d, displacement2(p, ref, i));
+  }
+  const real block_v = Reduce(temp).Reduce(v, max);
+  __syncthreads();  // the temporary storage is reused
+  const real block_d = Reduce(temp).Reduce(d, max);
+  if (threadIdx.x == 0) {
+    atomicMax(d_max_bits, __float_as_uint(float(block_v)));
+    atomicMax(d_max_bits + 1, __float_as_uint(float(block_d)));
+  }
 }
 
 }  // namespace
 
-void launch_max_speed2(const StageArgs& a, unsigned int* d_max_bits) {
-  MPS_CUDA_CHECK(cudaMemsetAsync(d_max_bits, 0, sizeof(unsigned int), a.stream));
+void launch_max_speed2(const StageArgs& a, const Vec4* d_ref, unsigned int* d_max_bits) {
+  MPS_CUDA_CHECK(cudaMemsetAsync(d_max_bits, 0, 2 * sizeof(unsigned int), a.stream));
   const int blocks = max(1, min(1024, (a.p.n + kBlock - 1) / kBlock));
-  max_speed2_kernel<<<blocks, kBlock, 0, a.stream>>>(a.p, d_max_bits);
+  max_speed2_kernel<<<blocks, kBlock, 0, a.stream>>>(a.p, d_ref, d_max_bits);
   MPS_CUDA_LAUNCHED("max speed");
 }
 

@@ -7,7 +7,8 @@
 //         buckets: the straightforward baseline (performance.md's 107 us pass);
 //   warp  one warp per bucket, each particle's candidates split over a group of lanes
 //         (fills the lanes opt2 leaves idle with ~10 particles per bucket), partial sums
-//         combined by warp shuffles.
+//         combined by warp shuffles;
+//   list  one thread per particle over its Verlet list (neighbour_list.hpp).
 #pragma once
 
 #include <cuda_runtime.h>
@@ -20,7 +21,16 @@
 
 namespace mps::cuda {
 
-// Bucket ranges on the device: bucket b holds particles first[b] .. first[b]+count[b]-1.
+// A neighbour list on the device: particle i's k-th neighbour is index[k * pitch + i]
+// (coalesced over consecutive particles), k < count[i].
+struct DeviceList {
+  const int* count = nullptr;
+  const int* index = nullptr;
+  int pitch = 0;
+};
+
+// Bucket ranges on the device: bucket b holds particles first[b] .. first[b]+count[b]-1;
+// and, for the list engine, the neighbour list built from them.
 struct DeviceBuckets {
   const int* first = nullptr;
   const int* count = nullptr;
@@ -29,9 +39,10 @@ struct DeviceBuckets {
   int num_particles = 0;
   int num_buckets = 0;
   int stencil = 27;
+  DeviceList list;
 };
 
-enum class Engine { kOpt1, kOpt2, kWarp, kThread };
+enum class Engine { kOpt1, kOpt2, kWarp, kThread, kList };
 
 struct EngineConfig {
   Engine engine = Engine::kWarp;
@@ -161,6 +172,19 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
   term.finish(i, self, acc);
 }
 
+// ---- list ------------------------------------------------------------------------------
+template <class Term>
+__global__ void list_kernel(Term term, DeviceBuckets g) {
+  const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
+  if (i >= g.num_particles || !term.applies(i)) return;
+  const auto self = term.self(i);
+  typename Term::Acc acc{};
+  const int n = g.list.count[i];
+  const int* next = g.list.index + i;
+  for (int k = 0; k < n; ++k, next += g.list.pitch) term.add(acc, self, term.other(*next));
+  term.finish(i, self, acc);
+}
+
 // Lanes per particle: the largest power of two with lanes * count <= 32.
 __device__ __forceinline__ int lanes_per_particle(int count) {
   int lanes = 32;
@@ -215,6 +239,12 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
     case Engine::kThread:
       if (g.num_particles > 0)
         thread_kernel<<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+      break;
+    case Engine::kList:
+      if (g.list.count == nullptr)
+        throw std::logic_error(std::string(stage) + ": no neighbour list");
+      if (g.num_particles > 0)
+        list_kernel<<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
       break;
     case Engine::kWarp: {
       const int warps_per_block = block / 32;

@@ -1,7 +1,8 @@
 // mpsflow-bench: the paper's protocol (first N steps of a case, the density pass only,
 // host-device copies excluded) for every CPU and GPU variant in one run, the whole step
 // per stage, and each time against the floor set by the card's measured ceilings.
-//   mpsflow-bench CASE [--steps N] [--cpu-steps N] [--no-cpu] [--no-gpu] [--set k=v]...
+//   mpsflow-bench CASE [--steps N] [--cpu-steps N] [--no-cpu] [--no-gpu] [--steps-only]
+//                      [--set k=v]...
 //                      [--markdown FILE] [--json FILE]
 #include <omp.h>
 
@@ -32,6 +33,7 @@ struct Options {
   int steps = 200;
   int cpu_steps = 200;
   bool cpu = true, gpu = true;
+  bool steps_only = false;  // whole steps only, no density variants (scale runs)
   std::string markdown, json;
 };
 
@@ -111,6 +113,15 @@ double step_floor_ms(const PassCount& c, const bench::Ceilings& k) {
   return std::max(flops / (k.fp32_tflop_s * 1e12), bytes / (k.copy_gb_s * 1e9)) * 1e3;
 }
 
+// One whole-step run of the GPU solver with one engine.
+struct StepRun {
+  std::string engine;
+  Samples step;
+  std::map<std::string, double> stage_ms;  // mean per step, CUDA events
+  long sorts = 0;
+  double bytes_per_particle = 0;
+};
+
 struct Report {
   std::string card = "cpu only", date, commit = MPS_GIT_COMMIT, case_name;
   std::size_t particles = 0;
@@ -118,57 +129,87 @@ struct Report {
   bench::Ceilings ceilings;
   PassCount count;
   std::vector<Row> rows;
-  std::map<std::string, double> step_stage_ms;
-  double step_ms = 0, step_floor = 0;
-  double gpu_bytes_per_particle = 0;
+  std::vector<StepRun> step_runs;
+  double step_floor = 0;
 };
 
-void run_gpu(const Case& c, const Options& o, Report& r) {
-  r.card = cuda_device_description();
-  r.ceilings = bench::measure_gpu_ceilings();
-  const double free_before = bench::gpu_free_bytes();
+const struct GpuVariant {
+  const char* engine;
+  int block;
+  const char* label;
+} kGpuVariants[] = {{"opt1", 64, "GPU opt 1 (64)"},
+                    {"opt2", 16, "GPU opt 2: 16"},
+                    {"opt2", 32, "GPU opt 2: 32"},
+                    {"opt2", 64, "GPU opt 2: 64"},
+                    {"opt2", 128, "GPU opt 2: 128"},
+                    {"warp", 64, "GPU warp/bucket: 64"},
+                    {"warp", 128, "GPU warp/bucket: 128"},
+                    {"warp", 256, "GPU warp/bucket: 256"},
+                    {"thread", 128, "GPU thread/particle, rows (baseline): 128"},
+                    {"list", 64, "GPU Verlet list, thread/particle: 64"},
+                    {"list", 128, "GPU Verlet list, thread/particle: 128"},
+                    {"list", 256, "GPU Verlet list, thread/particle: 256"}};
+
+// The density pass of every variant after each of the first o.steps steps of the
+// default solver, on the same state.
+void run_density_variants(const Case& c, const Options& o, Report& r) {
   auto s = make_solver(Backend::kCuda, c, {});
-  r.gpu_bytes_per_particle = (free_before - bench::gpu_free_bytes()) / double(c.particles.size());
   s->update_output_fields();
-  // The work count needs host bucket ranges: a CPU solver on the same initial state.
-  Solver counter(c, {});
-  counter.update_output_fields();
-  r.count = count_density_pass(counter);
-  const struct {
-    const char* engine;
-    int block;
-    const char* label;
-  } variants[] = {{"opt1", 64, "GPU opt 1 (64)"},
-                  {"opt2", 16, "GPU opt 2: 16"},
-                  {"opt2", 32, "GPU opt 2: 32"},
-                  {"opt2", 64, "GPU opt 2: 64"},
-                  {"opt2", 128, "GPU opt 2: 128"},
-                  {"warp", 64, "GPU warp/bucket: 64"},
-                  {"warp", 128, "GPU warp/bucket: 128"},
-                  {"warp", 256, "GPU warp/bucket: 256"},
-                  {"thread", 128, "GPU thread/particle, rows (baseline): 128"}};
   std::vector<Row> rows;
-  for (const auto& v : variants) {
+  for (const GpuVariant& v : kGpuVariants) {
     rows.push_back({"density", v.label, {}, density_floor_ms(r.count, r.ceilings)});
     for (int w = 0; w < 5; ++w) bench::time_gpu_pass(*s, kDensity, v.engine, v.block);  // warm-up
   }
-  Samples step;
+  for (int k = 0; k < o.steps; ++k) {
+    s->step();
+    for (std::size_t v = 0; v < rows.size(); ++v)
+      rows[v].s.ms.push_back(
+          bench::time_gpu_pass(*s, kDensity, kGpuVariants[v].engine, kGpuVariants[v].block));
+  }
+  r.rows.insert(r.rows.end(), rows.begin(), rows.end());
+}
+
+// The first o.steps steps with one engine: wall clock per step (host syncs included),
+// GPU time per stage, sorts, and the GPU memory the solver holds.
+StepRun run_steps(const Case& c, const Options& o, const std::string& engine) {
+  StepRun run;
+  run.engine = engine;
+  SolverOptions options;
+  options.engine = engine;
+  const double free_before = bench::gpu_free_bytes();
+  auto s = make_solver(Backend::kCuda, c, options);
+  s->update_output_fields();  // sorts (and builds the list)
+  run.bytes_per_particle = (free_before - bench::gpu_free_bytes()) / double(c.particles.size());
+  const long sorts_before = bench::gpu_sort_count(*s);
   s->reset_stage_seconds();
   for (int k = 0; k < o.steps; ++k) {
     const double t0 = now_ms();
     s->step();
-    step.ms.push_back(now_ms() - t0);
-    for (std::size_t v = 0; v < rows.size(); ++v)
-      rows[v].s.ms.push_back(
-          bench::time_gpu_pass(*s, kDensity, variants[v].engine, variants[v].block));
+    run.step.ms.push_back(now_ms() - t0);
   }
   s->host_particles();  // collects the last step's stage events
   for (int st = 0; st < kNumStages; ++st)
-    r.step_stage_ms[stage_name(st)] = 1e3 * s->stage_seconds()[st] / o.steps;
-  r.step_ms = step.quantile(0.5);
+    run.stage_ms[stage_name(st)] = 1e3 * s->stage_seconds()[st] / o.steps;
+  run.sorts = bench::gpu_sort_count(*s) - sorts_before;
+  return run;
+}
+
+void run_gpu(const Case& c, const Options& o, Report& r) {
+  r.card = cuda_device_description();
+  r.ceilings = bench::measure_gpu_ceilings();
+  {
+    // The work count needs host bucket ranges: a CPU solver on the same initial state.
+    Solver counter(c, {});
+    counter.update_output_fields();
+    r.count = count_density_pass(counter);
+  }
+  if (!o.steps_only) run_density_variants(c, o, r);
   r.step_floor = step_floor_ms(r.count, r.ceilings);
-  rows.push_back({"step", "GPU whole step (default engine, wall clock)", step, r.step_floor});
-  r.rows.insert(r.rows.end(), rows.begin(), rows.end());
+  for (const char* engine : {"thread", "list"}) {
+    r.step_runs.push_back(run_steps(c, o, engine));
+    r.rows.push_back({"step", std::string("GPU whole step, engine ") + engine + " (wall clock)",
+                      r.step_runs.back().step, r.step_floor});
+  }
 }
 
 void run_cpu(const Case& c, const Options& o, Report& r) {
@@ -231,16 +272,27 @@ std::string markdown(const Report& r, const Options& o) {
       m << "- | -";
     m << " |\n";
   }
-  if (r.step_ms > 0)
-    m << "\nwhole step (median): " << std::setprecision(4) << r.step_ms
-      << " ms = " << std::setprecision(3) << double(r.particles) / (r.step_ms * 1e-3)
-      << " particle-steps/s; GPU memory " << std::setprecision(0) << r.gpu_bytes_per_particle
+  for (const StepRun& run : r.step_runs) {
+    const double ms = run.step.quantile(0.5);
+    m << "\nwhole step, engine " << run.engine << " (median): " << std::setprecision(4) << ms
+      << " ms = " << std::setprecision(3) << std::scientific << double(r.particles) / (ms * 1e-3)
+      << std::fixed << " particle-steps/s; " << run.sorts << " sorts in " << run.step.ms.size()
+      << " steps; GPU memory " << std::setprecision(0) << run.bytes_per_particle
       << " bytes per particle\n";
-  if (!r.step_stage_ms.empty()) {
-    m << "\nGPU step per stage (CUDA events, mean ms over the steps):\n\n| stage | ms "
-         "|\n|---|---|\n";
-    for (const auto& [name, ms] : r.step_stage_ms)
-      m << "| " << name << " | " << std::setprecision(4) << ms << " |\n";
+  }
+  if (!r.step_runs.empty()) {
+    m << "\nGPU step per stage (CUDA events, mean ms per step; the sort includes the list "
+         "build):\n\n| stage |";
+    for (const StepRun& run : r.step_runs) m << " " << run.engine << " |";
+    m << "\n|---|";
+    for (std::size_t k = 0; k < r.step_runs.size(); ++k) m << "---|";
+    m << "\n";
+    for (const auto& [name, unused] : r.step_runs.front().stage_ms) {
+      m << "| " << name << " |";
+      for (const StepRun& run : r.step_runs)
+        m << " " << std::setprecision(4) << run.stage_ms.at(name) << " |";
+      m << "\n";
+    }
   }
   return m.str();
 }
@@ -261,13 +313,20 @@ std::string json(const Report& r) {
       << ", \"floor_ms\": " << row.floor_ms << ", \"samples\": " << row.s.ms.size() << "}"
       << (k + 1 < r.rows.size() ? "," : "") << "\n";
   }
-  j << "  ],\n  \"gpu_step_stage_ms\": {";
-  bool first = true;
-  for (const auto& [name, ms] : r.step_stage_ms) {
-    j << (first ? "" : ", ") << "\"" << name << "\": " << ms;
-    first = false;
+  j << "  ],\n  \"gpu_steps\": [";
+  for (std::size_t k = 0; k < r.step_runs.size(); ++k) {
+    const StepRun& run = r.step_runs[k];
+    j << (k ? ", " : "") << "{\"engine\": \"" << run.engine
+      << "\", \"median_ms\": " << run.step.quantile(0.5) << ", \"sorts\": " << run.sorts
+      << ", \"bytes_per_particle\": " << run.bytes_per_particle << ", \"stage_ms\": {";
+    bool first = true;
+    for (const auto& [name, ms] : run.stage_ms) {
+      j << (first ? "" : ", ") << "\"" << name << "\": " << ms;
+      first = false;
+    }
+    j << "}}";
   }
-  j << "}\n}\n";
+  j << "]\n}\n";
   return j.str();
 }
 
@@ -287,6 +346,8 @@ Options parse(int argc, char** argv) {
       o.cpu = false;
     else if (a == "--no-gpu")
       o.gpu = false;
+    else if (a == "--steps-only")
+      o.steps_only = true;
     else if (a == "--set")
       o.overrides.push_back(next());
     else if (a == "--markdown")

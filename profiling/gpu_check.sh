@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # One call on a GPU machine: build for sm_90 from source, GPU tests, compute-sanitizer
-# memcheck + racecheck on small cases, and the benchmark. Writes $OUT/gpu_check.log
-# (OUT defaults to build-gpu/out) and the benchmark's table and JSON beside it.
-#   usage: profiling/gpu_check.sh [all|build|test|sanitize|bench]...   (default: all)
+# memcheck + racecheck on small cases, the benchmark, the scale runs and Nsight Compute.
+# Writes $OUT/gpu_check.log (OUT defaults to build-gpu/out) and each step's files beside.
+#   usage: profiling/gpu_check.sh [all|build|test|sanitize|bench|scale|ncu]...  (default: all)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-build-gpu/out}
@@ -35,9 +35,18 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
     for tool in memcheck racecheck; do
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/tests/mps_tests_gpu" \
         --gtest_filter='CudaTest.CrowdedBuckets*'
-      run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
-        cases/dambreak_2d.toml --backend cuda --steps 20 --out "$BUILD/san_$tool" --overwrite --quiet
+      for engine in thread list; do
+        run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
+          cases/dambreak_2d.toml --backend cuda --engine $engine --steps 20 \
+          --out "$BUILD/san_$tool" --overwrite --quiet
+      done
     done
+  fi
+  if want scale; then
+    run env BUILD="$BUILD" OUT="$OUT" profiling/scale.sh ${SCALE_SPACINGS:-}
+  fi
+  if want ncu; then
+    run profiling/ncu_profile.sh "$BUILD" "$OUT"
   fi
   echo "gpu_check status: $status"
 } 2>&1 | tee "$LOG"

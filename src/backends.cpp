@@ -17,9 +17,16 @@ std::unique_ptr<Solver> make_cuda_solver(const Case&, const SolverOptions&) {
   throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");
 }
 namespace bench {
-Ceilings measure_gpu_ceilings() { throw std::runtime_error("no CUDA backend in this build"); }
-double gpu_free_bytes() { return 0; }
+Ceilings measure_gpu_ceilings() {
+  throw std::runtime_error("no CUDA backend in this build");
+}
+double gpu_free_bytes() {
+  return 0;
+}
 double time_gpu_pass(Solver&, Stage, const std::string&, int) {
+  throw std::runtime_error("no CUDA backend in this build");
+}
+long gpu_sort_count(Solver&) {
   throw std::runtime_error("no CUDA backend in this build");
 }
 }  // namespace bench

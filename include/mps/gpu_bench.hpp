@@ -23,4 +23,7 @@ double gpu_free_bytes();
 // engine (CUDA events around the launch); the solver's own engine is kept.
 double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int block_size);
 
+// Sorts by bucket (each with a list build for the list engine) the solver has made.
+long gpu_sort_count(Solver& solver);
+
 }  // namespace mps::bench

@@ -63,7 +63,10 @@ class Solver {
   // runs one neighbour stage alone on the current state and leaves its raw result in
   // accel (viscosity: the Laplacian term; collision: the velocity after collision;
   // gradient: -grad P / rho), number_density + pressure, or min_pressure.
-  void sort() { sort_by_bucket(); }
+  void sort() {
+    request_sort();
+    sort_by_bucket();
+  }
   virtual void neighbour_pass(Stage stage);
   virtual const std::vector<Vec3>& host_accel() { return accel_; }
   virtual const std::vector<real>& host_min_pressure() { return min_pressure_; }
@@ -104,6 +107,9 @@ class Solver {
   virtual void min_pressure();
   virtual void gradient_and_correct();
   virtual real max_fluid_speed();
+  // A backend that keeps its order over several steps (the GPU list engine) sorts at
+  // its next sort_by_bucket() after this; the CPU sorts every time anyway.
+  virtual void request_sort() {}
 
   // Stage timing hooks around each stage of step(): wall clock here, CUDA events on
   // the GPU (where the stages run asynchronously).

@@ -15,6 +15,7 @@
 
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
+#include "mps/gpu_bench.hpp"
 #include "mps/solver.hpp"
 #include "support/random_particles.hpp"
 
@@ -30,7 +31,8 @@ struct EngineCase {
 };
 
 const EngineCase kEngines[] = {{"opt1", 64},  {"opt2", 16},  {"opt2", 32},  {"opt2", 64},
-                               {"opt2", 128}, {"warp", 128}, {"warp", 256}, {"thread", 128}};
+                               {"opt2", 128}, {"warp", 128}, {"warp", 256}, {"thread", 128},
+                               {"list", 64},  {"list", 128}};
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
@@ -162,6 +164,48 @@ TEST_F(CudaTest, EveryStageMatchesCpuOnDamBreakParticles) {
     const Case c = advanced_case(name, 200);
     for (Stage st : stages_of(c.physics.scheme))
       for (const EngineCase& e : kEngines) compare_stage(c, st, e, name);
+  }
+}
+
+// The list engine keeps its order and lists over several steps. After 200 steps of a
+// dam break, its passes must still see every pair within re: against a CPU pass on
+// the same positions, freshly sorted.
+TEST_F(CudaTest, ListEngineBetweenSortsMatchesFreshlySortedCpu) {
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
+  SolverOptions list;
+  list.engine = "list";
+  auto gpu = make_solver(Backend::kCuda, c, list);
+  const int steps = 200;
+  for (int k = 0; k < steps; ++k) gpu->step();
+  const long sorts = bench::gpu_sort_count(*gpu);
+  std::cout << "  list engine: " << sorts << " sorts in " << steps << " steps\n";
+  EXPECT_LT(sorts, steps / 2) << "the list engine should keep its order between steps";
+  Case now = c;
+  now.particles = gpu->host_particles();
+  SolverOptions reference;
+  reference.engine = "opt1";
+  Solver cpu(now, reference);
+  cpu.sort();
+  for (Stage st : {kDensity, kViscosity}) {
+    SCOPED_TRACE(stage_name(st));
+    gpu->neighbour_pass(st);
+    cpu.neighbour_pass(st);
+    const ParticleSet& pg = gpu->host_particles();
+    const ParticleSet& pc = cpu.host_particles();
+    std::vector<int> where(pg.size());
+    for (std::size_t i = 0; i < pg.size(); ++i) where[pg.id[i]] = int(i);
+    std::vector<real> gpu_density(pc.size());
+    std::vector<Vec3> gpu_accel(pc.size());
+    const std::vector<Vec3>& accel = gpu->host_accel();
+    for (std::size_t i = 0; i < pc.size(); ++i) {
+      gpu_density[i] = pg.number_density[where[pc.id[i]]];
+      gpu_accel[i] = accel[where[pc.id[i]]];
+    }
+    const double err = st == kDensity ? max_error(pc.number_density, gpu_density, pc.type, false)
+                                      : max_error(cpu.host_accel(), gpu_accel, pc.type, true);
+    std::cout << "  list engine after " << steps << " steps, " << stage_name(st) << ": max rel err "
+              << err << "\n";
+    EXPECT_LT(err, kTol);
   }
 }
 

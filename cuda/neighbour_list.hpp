@@ -1,0 +1,37 @@
+// The paper's future work: a particle-registration (Verlet) list. Every active particle
+// lists the particles within the bucket side, re * (1 + skin), found through its 27
+// buckets once per sort; the neighbour passes then read ~40 list entries instead of
+// ~250 bucket candidates. Between sorts the list and the bucket ranges stay valid while
+// no particle has moved more than skin * re / 2 since the sort (CudaSolver checks).
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include "device_buffer.hpp"
+#include "mps/particle_view.hpp"
+#include "neighbour_engines.cuh"
+
+namespace mps::cuda {
+
+class NeighbourList {
+ public:
+  NeighbourList();
+  ~NeighbourList();
+  NeighbourList(const NeighbourList&) = delete;
+  NeighbourList& operator=(const NeighbourList&) = delete;
+
+  // Lists the particles within `radius` of each active particle of p (sorted by bucket,
+  // ranges in g), in the order the bucket engines visit them. When a particle has more
+  // neighbours than the capacity, grows it and builds again (one host sync per build).
+  void build(const ParticleView& p, const DeviceBuckets& g, real radius, cudaStream_t stream);
+  DeviceList view() const { return {count_.get(), index_.get(), pitch_}; }
+  int capacity() const { return capacity_; }
+  std::size_t bytes() const { return (index_.size() + count_.size()) * sizeof(int); }
+
+ private:
+  int capacity_ = 64, pitch_ = 0;
+  DeviceBuffer<int> count_, index_, max_count_;
+  int* h_max_count_ = nullptr;  // pinned
+};
+
+}  // namespace mps::cuda
