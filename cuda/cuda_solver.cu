@@ -1,5 +1,6 @@
 #include "cuda_solver.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -99,7 +100,7 @@ void CudaSolver::Arrays::resize(std::size_t n) {
 }
 
 CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
-    : Solver(c, options), cfg_(engine_config(options)) {
+    : Solver(c, options), cfg_(engine_config(options)), use_graphs_(options.cuda_graphs) {
   if (cuda_device_count() == 0)
     throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
   std::size_t free_bytes = 0, total_bytes = 0;
@@ -136,6 +137,8 @@ CudaSolver::~CudaSolver() {
   cudaFreeHost(h_inactive_);
   for (auto& pair : stage_events_)
     for (cudaEvent_t e : pair) cudaEventDestroy(e);
+  for (StageGraph& g : graphs_)
+    if (g.exec) cudaGraphExecDestroy(g.exec);
   cudaStreamDestroy(stream_);
 }
 
@@ -316,14 +319,69 @@ real CudaSolver::max_fluid_speed() {
   return real(speed);
 }
 
+// A step's stages after the sort cost about as much to launch as to run at 225k
+// particles: they are captured once per ping-pong side and replayed as one graph.
+// The MPI hooks run host code between stages, so with hooks the stages launch one by one.
+void CudaSolver::run_stages() {
+  if (!use_graphs_ || hooks_ != nullptr) return Solver::run_stages();
+  ensure_list();  // builds synchronise, which a capture may not
+  const GraphKey key{arrays_[current_].pos.get(), list_.view().index, int(particles_.size()),
+                     cfg_.block_size, cfg_.engine};
+  StageGraph& graph = graphs_[current_];
+  if (graph.exec == nullptr || !(graph.key == key)) capture(graph, key);
+  *h_dt_ = dt_;  // the graph's first node copies it to the device
+  nvtxRangePushA("stages (CUDA graph)");
+  MPS_CUDA_CHECK(cudaGraphLaunch(graph.exec, stream_));
+  nvtxRangePop();
+  for (int s = 0; s < kNumStages; ++s)
+    if (graph.stages[s]) stage_pending_[s] = true;
+}
+
+void CudaSolver::capture(StageGraph& graph, const GraphKey& key) {
+  if (graph.exec) MPS_CUDA_CHECK(cudaGraphExecDestroy(graph.exec));
+  graph.exec = nullptr;
+  bool pending[kNumStages];
+  std::copy(std::begin(stage_pending_), std::end(stage_pending_), pending);
+  std::fill(std::begin(stage_pending_), std::end(stage_pending_), false);
+  MPS_CUDA_CHECK(cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal));
+  capturing_ = true;
+  cudaGraph_t captured = nullptr;
+  try {
+    Solver::run_stages();
+  } catch (...) {
+    capturing_ = false;
+    cudaStreamEndCapture(stream_, &captured);
+    if (captured) cudaGraphDestroy(captured);
+    throw;
+  }
+  capturing_ = false;
+  MPS_CUDA_CHECK(cudaStreamEndCapture(stream_, &captured));
+  const cudaError_t made = cudaGraphInstantiate(&graph.exec, captured, 0);
+  cudaGraphDestroy(captured);
+  MPS_CUDA_CHECK(made);
+  graph.key = key;
+  for (int s = 0; s < kNumStages; ++s) {
+    graph.stages[s] = stage_pending_[s];
+    stage_pending_[s] = pending[s];
+  }
+}
+
+// Inside a capture an event record must become a node of the graph to be timed.
+void CudaSolver::record(cudaEvent_t event) {
+  if (capturing_)
+    MPS_CUDA_CHECK(cudaEventRecordWithFlags(event, stream_, cudaEventRecordExternal));
+  else
+    MPS_CUDA_CHECK(cudaEventRecord(event, stream_));
+}
+
 void CudaSolver::stage_begin(Stage s) {
   if (s == kSort) collect_stage_times();
   nvtxRangePushA(stage_name(s));  // Nsight Systems shows each stage by name
-  MPS_CUDA_CHECK(cudaEventRecord(stage_events_[s][0], stream_));
+  record(stage_events_[s][0]);
 }
 
 void CudaSolver::stage_end(Stage s) {
-  MPS_CUDA_CHECK(cudaEventRecord(stage_events_[s][1], stream_));
+  record(stage_events_[s][1]);
   nvtxRangePop();
   stage_pending_[s] = true;
 }

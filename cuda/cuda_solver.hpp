@@ -53,8 +53,25 @@ class CudaSolver : public Solver {
   void stage_begin(Stage s) override;
   void stage_end(Stage s) override;
   void request_sort() override { needs_sort_ = true; }
+  void run_stages() override;
 
  private:
+  // A captured run_stages(), valid while the pointers and launch settings it was
+  // captured with stay the same.
+  struct GraphKey {
+    const void* pos = nullptr;
+    const void* list = nullptr;
+    int n = 0, block = 0;
+    Engine engine = Engine::kThread;
+    bool operator==(const GraphKey& o) const {  // nvcc compiles this header as C++17
+      return pos == o.pos && list == o.list && n == o.n && block == o.block && engine == o.engine;
+    }
+  };
+  struct StageGraph {
+    cudaGraphExec_t exec = nullptr;
+    GraphKey key;
+    bool stages[kNumStages] = {};  // the stages it records events for
+  };
   struct Arrays {
     DeviceBuffer<Vec3> pos, vel;
     DeviceBuffer<real> pressure;
@@ -63,6 +80,8 @@ class CudaSolver : public Solver {
     DeviceBuffer<Vec4> pos4;
     void resize(std::size_t n);
   };
+  void capture(StageGraph& graph, const GraphKey& key);
+  void record(cudaEvent_t event);
   void upload_state();
   void transfer(bool to_device);
   void collect_stage_times();
@@ -93,6 +112,8 @@ class CudaSolver : public Solver {
   unsigned int* h_max_bits_ = nullptr;  // [0] speed^2, [1] displacement^2
   int* h_inactive_ = nullptr;
   cudaEvent_t stage_events_[kNumStages][2] = {};
+  StageGraph graphs_[2];  // one per ping-pong side
+  bool use_graphs_ = true, capturing_ = false;
   bool stage_pending_[kNumStages] = {};
 };
 

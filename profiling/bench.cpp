@@ -171,11 +171,12 @@ void run_density_variants(const Case& c, const Options& o, Report& r) {
 
 // The first o.steps steps with one engine: wall clock per step (host syncs included),
 // GPU time per stage, sorts, and the GPU memory the solver holds.
-StepRun run_steps(const Case& c, const Options& o, const std::string& engine) {
+StepRun run_steps(const Case& c, const Options& o, const std::string& engine, bool graphs) {
   StepRun run;
-  run.engine = engine;
+  run.engine = engine + (graphs ? "" : ", no graphs");
   SolverOptions options;
   options.engine = engine;
+  options.cuda_graphs = graphs;
   const double free_before = bench::gpu_free_bytes();
   auto s = make_solver(Backend::kCuda, c, options);
   s->update_output_fields();  // sorts (and builds the list)
@@ -205,9 +206,12 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
   }
   if (!o.steps_only) run_density_variants(c, o, r);
   r.step_floor = step_floor_ms(r.count, r.ceilings);
-  for (const char* engine : {"thread", "list"}) {
-    r.step_runs.push_back(run_steps(c, o, engine));
-    r.rows.push_back({"step", std::string("GPU whole step, engine ") + engine + " (wall clock)",
+  const std::pair<const char*, bool> runs[] = {
+      {"thread", false}, {"thread", true}, {"list", false}, {"list", true}};
+  for (const auto& [engine, graphs] : runs) {
+    r.step_runs.push_back(run_steps(c, o, engine, graphs));
+    r.rows.push_back({"step",
+                      "GPU whole step, engine " + r.step_runs.back().engine + " (wall clock)",
                       r.step_runs.back().step, r.step_floor});
   }
 }

@@ -20,9 +20,12 @@ options:
   --backend auto|cpu|cuda   default auto: cuda when a GPU is present, else cpu
   --threads N               OpenMP threads of the CPU path (default: all)
   --schedule dynamic|static|guided[,CHUNK]   OpenMP schedule of loop-1 (default dynamic,1)
-  --engine NAME             neighbour engine: cuda opt1, opt2, warp, thread (default
-                            thread); cpu density opt1 or simd (default simd)
-  --block-size N            CUDA block size of opt2 (16, 32, 64, 128)
+  --engine NAME             neighbour engine: cuda opt1, opt2, warp, thread or list
+                            (Verlet lists; default thread); cpu density opt1 or simd
+                            (default simd)
+  --block-size N            CUDA block size of the engine (opt2: 16, 32, 64, 128)
+  --no-graphs               CUDA: launch each stage on its own instead of replaying a
+                            step's stages as one CUDA graph (per-stage NVTX ranges)
   --end-time T              physical end time [s] (default: the case's time.end; kept
                             in the case text, so a restart runs to the same end)
   --steps N                 stop at step N (counted from the run's start, restarts included)
@@ -108,6 +111,8 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
       o.solver.schedule = parse_schedule(value(), o.solver.chunk);
     else if (a == "--engine")
       o.solver.engine = value();
+    else if (a == "--no-graphs")
+      o.solver.cuda_graphs = false;
     else if (a == "--block-size")
       o.solver.block_size = int(to_long(a, value()));
     else if (a == "--end-time") {

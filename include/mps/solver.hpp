@@ -38,8 +38,9 @@ struct SolverOptions {
   int threads = 0;  // 0: all OpenMP threads
   Schedule schedule = Schedule::kDynamic;
   int chunk = 1;
-  int block_size = 0;  // CUDA: 0 = the backend's default engine
-  std::string engine;  // CUDA: "" = default; "opt1", "opt2", ...
+  int block_size = 0;       // CUDA: 0 = the backend's default engine
+  std::string engine;       // CUDA: "" = default; "opt1", "opt2", ...
+  bool cuda_graphs = true;  // CUDA: replay the stages of a step as one graph
 };
 
 // Wall-clock seconds spent per stage since the last reset.
@@ -101,6 +102,9 @@ class Solver {
  protected:
   // Stages, in step order. Each acts on the particle arrays in place.
   virtual void sort_by_bucket();
+  // Every stage after the sort up to the new velocities and positions, with the hooks
+  // between them (the CUDA backend replays them as one graph).
+  virtual void run_stages();
   virtual void viscosity_and_predict();
   virtual void collision();
   virtual void density_and_pressure();
@@ -137,6 +141,7 @@ class Solver {
  private:
   template <class Fn>
   void timed(Stage s, Fn&& fn);
+  void hook(StepHooks::Point point);
   std::vector<int> sort_keys_, order_;
   double stage_t0_ = 0;
   std::unique_ptr<struct SoaPositions> soa_;  // scratch of the SIMD density pass

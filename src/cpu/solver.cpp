@@ -126,12 +126,24 @@ void Solver::timed(Stage s, Fn&& fn) {
   stage_end(s);
 }
 
+void Solver::hook(StepHooks::Point point) {
+  if (hooks_) hooks_->at(point, *this);
+}
+
 void Solver::step() {
-  auto hook = [&](StepHooks::Point point) {
-    if (hooks_) hooks_->at(point, *this);
-  };
   hook(StepHooks::kStepBegin);
   timed(kSort, [&] { sort_by_bucket(); });
+  run_stages();
+  time_ += dt_;
+  ++step_;
+  real speed = 0;
+  timed(kSpeed, [&] { speed = max_fluid_speed(); });
+  if (hooks_) speed = real(hooks_->global_max(speed));
+  last_speed_ = speed;
+  dt_ = next_dt(speed);  // Proc 6
+}
+
+void Solver::run_stages() {
   timed(kViscosity, [&] { viscosity_and_predict(); });
   hook(StepHooks::kAfterPredict);
   const bool textbook = params_.scheme == Scheme::kTextbook;
@@ -143,13 +155,6 @@ void Solver::step() {
   hook(StepHooks::kAfterDensity);
   if (textbook) timed(kMinPressure, [&] { min_pressure(); });
   timed(kGradient, [&] { gradient_and_correct(); });
-  time_ += dt_;
-  ++step_;
-  real speed = 0;
-  timed(kSpeed, [&] { speed = max_fluid_speed(); });
-  if (hooks_) speed = real(hooks_->global_max(speed));
-  last_speed_ = speed;
-  dt_ = next_dt(speed);  // Proc 6
 }
 
 void Solver::push_host(bool resized) {
