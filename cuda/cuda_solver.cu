@@ -114,15 +114,14 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
   }
   MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   MPS_CUDA_CHECK(cudaMallocHost(&h_dt_, sizeof(double)));
-  MPS_CUDA_CHECK(cudaMallocHost(&h_max_bits_, 2 * sizeof(unsigned int)));
-  MPS_CUDA_CHECK(cudaMallocHost(&h_inactive_, sizeof(int)));
+  MPS_CUDA_CHECK(cudaMallocHost(&h_reductions_, 3 * sizeof(unsigned int)));
   std::vector<int> table(27 * std::size_t(grid_.num_buckets()));
   for (int b = 0; b < grid_.num_buckets(); ++b)
     for (int k = 0; k < 27; ++k) table[27 * std::size_t(b) + k] = grid_.buckets()[b].neighbour[k];
   neighbours_d_.resize(table.size());
   neighbours_d_.upload(table.data(), table.size(), stream_);
   dt_d_.resize(1);
-  max_bits_d_.resize(2);
+  reductions_d_.resize(3);
   list_skin_ = real(grid_.side() * params_.bucket_skin / (1 + params_.bucket_skin));
   for (auto& pair : stage_events_)
     for (cudaEvent_t& e : pair) MPS_CUDA_CHECK(cudaEventCreate(&e));
@@ -133,8 +132,7 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
 CudaSolver::~CudaSolver() {
   cudaStreamSynchronize(stream_);
   cudaFreeHost(h_dt_);
-  cudaFreeHost(h_max_bits_);
-  cudaFreeHost(h_inactive_);
+  cudaFreeHost(h_reductions_);
   for (auto& pair : stage_events_)
     for (cudaEvent_t e : pair) cudaEventDestroy(e);
   for (StageGraph& g : graphs_)
@@ -271,8 +269,6 @@ void CudaSolver::sort_by_bucket() {
   list_stale_ = true;
   ++sort_count_;
   ensure_list();
-  MPS_CUDA_CHECK(cudaMemcpyAsync(h_inactive_, sorter_->count() + grid_.num_buckets(), sizeof(int),
-                                 cudaMemcpyDeviceToHost, stream_));
 }
 
 void CudaSolver::viscosity_and_predict() {
@@ -303,13 +299,13 @@ void CudaSolver::gradient_and_correct() {
 }
 
 real CudaSolver::max_fluid_speed() {
-  launch_max_speed2(args(), uses_list() ? sorted_pos_d_.get() : nullptr, max_bits_d_.get());
-  max_bits_d_.download(h_max_bits_, 2, stream_);
+  launch_max_speed2(args(), uses_list() ? sorted_pos_d_.get() : nullptr, reductions_d_.get());
+  reductions_d_.download(h_reductions_, 3, stream_);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
-  active_ = long(particles_.size()) - *h_inactive_;
+  active_ = long(particles_.size()) - long(h_reductions_[2]);
   float max2[2] = {};
   static_assert(sizeof(float) == sizeof(unsigned int));
-  std::memcpy(max2, h_max_bits_, sizeof max2);
+  std::memcpy(max2, h_reductions_, sizeof max2);
   const double speed = std::sqrt(double(max2[0]));
   // Sort again before a pair within re could be missing from the lists: two particles
   // approach by at most twice the largest displacement, and the next step moves each

@@ -99,7 +99,7 @@ class CudaSolver : public Solver {
   DeviceBuffer<real> density_d_, min_pressure_d_;
   DeviceBuffer<int> neighbours_d_;
   DeviceBuffer<double> dt_d_;
-  DeviceBuffer<unsigned int> max_bits_d_;
+  DeviceBuffer<unsigned int> reductions_d_;
   std::unique_ptr<BucketSorter> sorter_;
   // List engine: positions at the last sort, the list, and when to sort again.
   NeighbourList list_;
@@ -107,10 +107,9 @@ class CudaSolver : public Solver {
   real list_skin_ = 0;  // [m] the bucket side less the largest radius
   bool needs_sort_ = true, list_stale_ = true, sorted_pos_valid_ = false;
   long sort_count_ = 0;
-  // Pinned host scalars for the asynchronous copies of dt, max speed, inactive count.
+  // Pinned host scalars for the asynchronous copies of dt and the step's reductions.
   double* h_dt_ = nullptr;
-  unsigned int* h_max_bits_ = nullptr;  // [0] speed^2, [1] displacement^2
-  int* h_inactive_ = nullptr;
+  unsigned int* h_reductions_ = nullptr;  // speed^2 bits, displacement^2 bits, inactive
   cudaEvent_t stage_events_[kNumStages][2] = {};
   StageGraph graphs_[2];  // one per ping-pong side
   bool use_graphs_ = true, capturing_ = false;

@@ -30,8 +30,9 @@ void launch_pressure_gradient(const StageArgs& a);
 void launch_predict(const StageArgs& a, const double* d_dt);
 void launch_apply_collision(const StageArgs& a, const double* d_dt);
 void launch_correct(const StageArgs& a, const double* d_dt, const GridGeometry& grid);
-// Largest squared fluid speed, and squared displacement from d_ref (0 without it), as
-// float bits in d_max_bits[0] and [1] (non-negative floats order as integers).
-void launch_max_speed2(const StageArgs& a, const Vec4* d_ref, unsigned int* d_max_bits);
+// Largest squared fluid speed and squared displacement from d_ref (0 without it) as
+// float bits (non-negative floats order as integers) in d_out[0] and [1]; the number
+// of inactive particles in d_out[2].
+void launch_max_speed2(const StageArgs& a, const Vec4* d_ref, unsigned int* d_out);
 
 }  // namespace mps::cuda

@@ -88,7 +88,7 @@ class Solver {
   double dt() const { return dt_; }
   // Largest fluid speed at the end of the last step (infinite if any is not finite).
   double last_max_speed() const { return last_speed_; }
-  // Particles not inactive, as of the last sort by bucket.
+  // Particles not inactive, as of the last sort by bucket (CPU) or step (CUDA).
   long active_count() const { return active_; }
   const StageConstants& constants() const { return k_; }
   const BucketGrid& grid() const { return grid_; }
