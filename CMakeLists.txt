@@ -64,8 +64,14 @@ endif()
 
 set(MPS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE MPS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+# MPS_COMMIT in the environment names the commit where the tree's .git does not (copies
+# of a working tree on benchmark machines).
+if(DEFINED ENV{MPS_COMMIT})
+  set(MPS_GIT_COMMIT $ENV{MPS_COMMIT})
+else()
+  execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                  OUTPUT_VARIABLE MPS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+endif()
 if(NOT MPS_GIT_COMMIT)
   set(MPS_GIT_COMMIT unknown)
 endif()

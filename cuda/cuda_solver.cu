@@ -53,9 +53,10 @@ std::unique_ptr<Solver> make_cuda_solver(const Case& c, const SolverOptions& opt
 namespace cuda {
 namespace {
 
-std::size_t device_bytes_needed(std::size_t n, std::size_t buckets) {
-  const std::size_t per_particle =
+std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, bool list) {
+  std::size_t per_particle =
       2 * (2 * sizeof(Vec3) + 1 + 8) + sizeof(Vec3) + 3 * sizeof(real) + 4 * sizeof(int) + 16;
+  if (list) per_particle += sizeof(Vec4) + (64 + 1) * sizeof(int);  // list of 64 to start
   return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
 }
 
@@ -63,8 +64,7 @@ std::size_t device_bytes_needed(std::size_t n, std::size_t buckets) {
 
 EngineConfig engine_config(const SolverOptions& o) {
   EngineConfig cfg;
-  if (o.engine.empty() || o.engine == "thread") {
-    // The fastest measured density pass on an H100 (profiling/RESULTS.md): the default.
+  if (o.engine == "thread") {
     cfg.engine = Engine::kThread;
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
   } else if (o.engine == "warp") {
@@ -72,9 +72,13 @@ EngineConfig engine_config(const SolverOptions& o) {
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
     if (cfg.block_size % 32 != 0 || cfg.block_size > 1024)
       throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
-  } else if (o.engine == "list") {
+  } else if (o.engine.empty() || o.engine == "list" || o.engine == "list-batch1" ||
+             o.engine == "list-batch8") {
+    // The fastest measured passes and step on an H100 (profiling/RESULTS.md): the
+    // default. The batch variants exist for the benchmark's comparison.
     cfg.engine = Engine::kList;
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
+    cfg.list_batch = o.engine == "list-batch1" ? 1 : (o.engine == "list-batch8" ? 8 : 4);
   } else if (o.engine == "opt1") {
     cfg.engine = Engine::kOpt1;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
@@ -105,7 +109,8 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
     throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
   std::size_t free_bytes = 0, total_bytes = 0;
   MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total_bytes));
-  const std::size_t need = device_bytes_needed(particles_.size(), grid_.num_buckets());
+  const std::size_t need =
+      device_bytes_needed(particles_.size(), grid_.num_buckets(), cfg_.engine == Engine::kList);
   if (need > free_bytes) {
     std::ostringstream s;
     s << "not enough GPU memory for " << particles_.size() << " particles: need "
@@ -321,8 +326,12 @@ real CudaSolver::max_fluid_speed() {
 void CudaSolver::run_stages() {
   if (!use_graphs_ || hooks_ != nullptr) return Solver::run_stages();
   ensure_list();  // builds synchronise, which a capture may not
-  const GraphKey key{arrays_[current_].pos.get(), list_.view().index, int(particles_.size()),
-                     cfg_.block_size, cfg_.engine};
+  const GraphKey key{arrays_[current_].pos.get(),
+                     list_.view().index,
+                     int(particles_.size()),
+                     cfg_.block_size,
+                     cfg_.list_batch,
+                     cfg_.engine};
   StageGraph& graph = graphs_[current_];
   if (graph.exec == nullptr || !(graph.key == key)) capture(graph, key);
   *h_dt_ = dt_;  // the graph's first node copies it to the device

@@ -61,10 +61,11 @@ class CudaSolver : public Solver {
   struct GraphKey {
     const void* pos = nullptr;
     const void* list = nullptr;
-    int n = 0, block = 0;
+    int n = 0, block = 0, batch = 0;
     Engine engine = Engine::kThread;
     bool operator==(const GraphKey& o) const {  // nvcc compiles this header as C++17
-      return pos == o.pos && list == o.list && n == o.n && block == o.block && engine == o.engine;
+      return pos == o.pos && list == o.list && n == o.n && block == o.block && batch == o.batch &&
+             engine == o.engine;
     }
   };
   struct StageGraph {

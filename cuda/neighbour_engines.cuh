@@ -13,6 +13,7 @@
 
 #include <cuda_runtime.h>
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 
@@ -47,6 +48,7 @@ enum class Engine { kOpt1, kOpt2, kWarp, kThread, kList };
 struct EngineConfig {
   Engine engine = Engine::kWarp;
   int block_size = 128;
+  int list_batch = 4;  // list engine: entries loaded at a time (1, 4 or 8)
 };
 
 // Bytes of neighbour data opt2 may stage: the paper's 16,200 bytes less the 27 bucket
@@ -173,15 +175,30 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
 }
 
 // ---- list ------------------------------------------------------------------------------
-template <class Term>
+// The pass waits on two dependent loads per entry (the list, then the neighbour), so
+// entries are loaded Batch at a time to keep more of them in flight; the sum still
+// runs in list order.
+template <int kListBatch, class Term>
 __global__ void list_kernel(Term term, DeviceBuckets g) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= g.num_particles || !term.applies(i)) return;
   const auto self = term.self(i);
   typename Term::Acc acc{};
   const int n = g.list.count[i];
+  const std::size_t pitch = std::size_t(g.list.pitch);
   const int* next = g.list.index + i;
-  for (int k = 0; k < n; ++k, next += g.list.pitch) term.add(acc, self, term.other(*next));
+  int k = 0;
+  for (; k + kListBatch <= n; k += kListBatch, next += kListBatch * pitch) {
+    int j[kListBatch];
+#pragma unroll
+    for (int b = 0; b < kListBatch; ++b) j[b] = next[b * pitch];
+    typename Term::Other o[kListBatch];
+#pragma unroll
+    for (int b = 0; b < kListBatch; ++b) o[b] = term.other(j[b]);
+#pragma unroll
+    for (int b = 0; b < kListBatch; ++b) term.add(acc, self, o[b]);
+  }
+  for (; k < n; ++k, next += pitch) term.add(acc, self, term.other(*next));
   term.finish(i, self, acc);
 }
 
@@ -243,8 +260,13 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
     case Engine::kList:
       if (g.list.count == nullptr)
         throw std::logic_error(std::string(stage) + ": no neighbour list");
-      if (g.num_particles > 0)
-        list_kernel<<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+      if (g.num_particles == 0) break;
+      if (cfg.list_batch == 1)
+        list_kernel<1><<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+      else if (cfg.list_batch == 8)
+        list_kernel<8><<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+      else
+        list_kernel<4><<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
       break;
     case Engine::kWarp: {
       const int warps_per_block = block / 32;

@@ -8,11 +8,15 @@ cd "$(dirname "$0")/.."
 build=${1:-build}
 out=${2:-${OUT:-profiling}}
 mkdir -p "$out"
-for kernel in "thread_kernel<mps::NumberDensityTerm" "list_kernel<mps::NumberDensityTerm" \
-  "list_kernel<mps::PFlowGradientTerm" "build_list_kernel"; do
-  name=$(echo "$kernel" | sed 's/<mps::/_/; s/Term$//')
+for pair in "thread_density:thread_kernel<mps::NumberDensityTerm" \
+  "list_density:list_kernel<.*NumberDensityTerm" "list_gradient:list_kernel<.*PFlowGradientTerm" \
+  "list_build:build_list_kernel"; do
+  name=${pair%%:*}
+  kernel=${pair#*:}
+  skip=5
+  [ "$kernel" = build_list_kernel ] && skip=0  # built only at the sorts
   ncu --clock-control none --kernel-name-base demangled --kernel-name regex:"$kernel" \
-    --launch-skip 5 --launch-count 2 \
+    --launch-skip $skip --launch-count 2 \
     --section SpeedOfLight --section LaunchStats --section Occupancy \
     --section WarpStateStats --section MemoryWorkloadAnalysis --section ComputeWorkloadAnalysis \
     "$build/profiling/mpsflow-bench" cases/dambreak.toml --steps 10 --steps-only --cpu-steps 0 \

@@ -21,7 +21,7 @@ options:
   --threads N               OpenMP threads of the CPU path (default: all)
   --schedule dynamic|static|guided[,CHUNK]   OpenMP schedule of loop-1 (default dynamic,1)
   --engine NAME             neighbour engine: cuda opt1, opt2, warp, thread or list
-                            (Verlet lists; default thread); cpu density opt1 or simd
+                            (Verlet lists, the default); cpu density opt1 or simd
                             (default simd)
   --block-size N            CUDA block size of the engine (opt2: 16, 32, 64, 128)
   --no-graphs               CUDA: launch each stage on its own instead of replaying a

@@ -3,8 +3,9 @@
 //
 // Tolerance: per particle |cuda - cpu| <= kTol * max(|cpu|, kFloor * rms(cpu)), with
 // kTol = 1e-4 (float sums of ~300 terms in a different order and with fused
-// multiply-adds) and kFloor = 1e-2 so that sums that cancel to near zero are judged
-// against the field's own scale.
+// multiply-adds) and kFloor = 5e-2 so that sums that cancel to near zero are judged
+// against the field's own scale (a pressure gradient near a wall is a sum of ~50 terms
+// each some 100 times the result: the warp engine's reordered sum differs by 2e-6 rms).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -23,16 +24,17 @@ namespace mps {
 namespace {
 
 constexpr double kTol = 1e-4;
-constexpr double kFloor = 1e-2;
+constexpr double kFloor = 5e-2;
 
 struct EngineCase {
   const char* engine;
   int block;
 };
 
-const EngineCase kEngines[] = {{"opt1", 64},  {"opt2", 16},  {"opt2", 32},  {"opt2", 64},
-                               {"opt2", 128}, {"warp", 128}, {"warp", 256}, {"thread", 128},
-                               {"list", 64},  {"list", 128}};
+const EngineCase kEngines[] = {{"opt1", 64},  {"opt2", 16},         {"opt2", 32},
+                               {"opt2", 64},  {"opt2", 128},        {"warp", 128},
+                               {"warp", 256}, {"thread", 128},      {"list", 64},
+                               {"list", 128}, {"list-batch1", 128}, {"list-batch8", 128}};
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
