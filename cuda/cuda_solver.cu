@@ -72,13 +72,21 @@ EngineConfig engine_config(const SolverOptions& o) {
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
     if (cfg.block_size % 32 != 0 || cfg.block_size > 1024)
       throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
-  } else if (o.engine.empty() || o.engine == "list" || o.engine == "list-batch1" ||
-             o.engine == "list-batch8") {
+  } else if (o.engine.empty() || o.engine.rfind("list", 0) == 0) {
     // The fastest measured passes and step on an H100 (profiling/RESULTS.md): the
-    // default. The batch variants exist for the benchmark's comparison.
+    // default. The variants exist for the benchmark's comparison: one entry at a time,
+    // eight at a time, 32-bit entries.
     cfg.engine = Engine::kList;
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
-    cfg.list_batch = o.engine == "list-batch1" ? 1 : (o.engine == "list-batch8" ? 8 : 4);
+    if (o.engine == "list-batch1")
+      cfg.list_batch = 1;
+    else if (o.engine == "list-batch8")
+      cfg.list_batch = 8;
+    else if (o.engine == "list-wide")
+      cfg.list_compact = false;
+    else if (!o.engine.empty() && o.engine != "list")
+      throw std::runtime_error("unknown CUDA engine '" + o.engine +
+                               "' (list, list-batch1, list-batch8, list-wide)");
   } else if (o.engine == "opt1") {
     cfg.engine = Engine::kOpt1;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
@@ -229,8 +237,8 @@ void CudaSolver::set_engine(const EngineConfig& cfg) {
 }
 
 void CudaSolver::ensure_list() {
-  if (!uses_list() || !list_stale_) return;
-  list_.build(device_view(), device_buckets(), real(grid_.side()), stream_);
+  if (!uses_list() || (!list_stale_ && list_.asked_compact() == cfg_.list_compact)) return;
+  list_.build(device_view(), device_buckets(), real(grid_.side()), cfg_.list_compact, stream_);
   list_stale_ = false;
 }
 
@@ -326,8 +334,10 @@ real CudaSolver::max_fluid_speed() {
 void CudaSolver::run_stages() {
   if (!use_graphs_ || hooks_ != nullptr) return Solver::run_stages();
   ensure_list();  // builds synchronise, which a capture may not
+  const DeviceList list = list_.view();
+  const void* entries = list.offset ? static_cast<const void*>(list.offset) : list.index;
   const GraphKey key{arrays_[current_].pos.get(),
-                     list_.view().index,
+                     entries,
                      int(particles_.size()),
                      cfg_.block_size,
                      cfg_.list_batch,

@@ -22,13 +22,23 @@
 
 namespace mps::cuda {
 
-// A neighbour list on the device: particle i's k-th neighbour is index[k * pitch + i]
-// (coalesced over consecutive particles), k < count[i].
+// A neighbour list on the device: particle i's k-th neighbour (k < count[i]) is entry
+// k * pitch + i (coalesced over consecutive particles): the particle number itself in
+// index, or, in the compact form, its offset j - i in offset (half the bytes; used
+// when every offset fits 16 bits).
 struct DeviceList {
   const int* count = nullptr;
   const int* index = nullptr;
+  const short* offset = nullptr;
   int pitch = 0;
 };
+
+__device__ __forceinline__ int list_neighbour(int, int stored) {
+  return stored;
+}
+__device__ __forceinline__ int list_neighbour(int i, short stored) {
+  return i + int(stored);
+}
 
 // Bucket ranges on the device: bucket b holds particles first[b] .. first[b]+count[b]-1;
 // and, for the list engine, the neighbour list built from them.
@@ -48,7 +58,8 @@ enum class Engine { kOpt1, kOpt2, kWarp, kThread, kList };
 struct EngineConfig {
   Engine engine = Engine::kWarp;
   int block_size = 128;
-  int list_batch = 4;  // list engine: entries loaded at a time (1, 4 or 8)
+  int list_batch = 4;        // list engine: entries loaded at a time (1, 4 or 8)
+  bool list_compact = true;  // list engine: 16-bit offsets where they fit
 };
 
 // Bytes of neighbour data opt2 may stage: the paper's 16,200 bytes less the 27 bucket
@@ -178,28 +189,37 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
 // The pass waits on two dependent loads per entry (the list, then the neighbour), so
 // entries are loaded Batch at a time to keep more of them in flight; the sum still
 // runs in list order.
-template <int kListBatch, class Term>
-__global__ void list_kernel(Term term, DeviceBuckets g) {
+template <int kBatch, class Entry, class Term>
+__global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= g.num_particles || !term.applies(i)) return;
   const auto self = term.self(i);
   typename Term::Acc acc{};
   const int n = g.list.count[i];
   const std::size_t pitch = std::size_t(g.list.pitch);
-  const int* next = g.list.index + i;
+  const Entry* next = entries + i;
   int k = 0;
-  for (; k + kListBatch <= n; k += kListBatch, next += kListBatch * pitch) {
-    int j[kListBatch];
+  for (; k + kBatch <= n; k += kBatch, next += kBatch * pitch) {
+    Entry e[kBatch];
 #pragma unroll
-    for (int b = 0; b < kListBatch; ++b) j[b] = next[b * pitch];
-    typename Term::Other o[kListBatch];
+    for (int b = 0; b < kBatch; ++b) e[b] = next[b * pitch];
+    typename Term::Other o[kBatch];
 #pragma unroll
-    for (int b = 0; b < kListBatch; ++b) o[b] = term.other(j[b]);
+    for (int b = 0; b < kBatch; ++b) o[b] = term.other(list_neighbour(i, e[b]));
 #pragma unroll
-    for (int b = 0; b < kListBatch; ++b) term.add(acc, self, o[b]);
+    for (int b = 0; b < kBatch; ++b) term.add(acc, self, o[b]);
   }
-  for (; k < n; ++k, next += pitch) term.add(acc, self, term.other(*next));
+  for (; k < n; ++k, next += pitch) term.add(acc, self, term.other(list_neighbour(i, *next)));
   term.finish(i, self, acc);
+}
+
+template <int kBatch, class Term>
+void launch_list(const Term& term, const DeviceBuckets& g, int block, cudaStream_t stream) {
+  const int grid = (g.num_particles + block - 1) / block;
+  if (g.list.offset != nullptr)
+    list_kernel<kBatch><<<grid, block, 0, stream>>>(term, g, g.list.offset);
+  else
+    list_kernel<kBatch><<<grid, block, 0, stream>>>(term, g, g.list.index);
 }
 
 // Lanes per particle: the largest power of two with lanes * count <= 32.
@@ -262,11 +282,11 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
         throw std::logic_error(std::string(stage) + ": no neighbour list");
       if (g.num_particles == 0) break;
       if (cfg.list_batch == 1)
-        list_kernel<1><<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+        launch_list<1>(term, g, block, stream);
       else if (cfg.list_batch == 8)
-        list_kernel<8><<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+        launch_list<8>(term, g, block, stream);
       else
-        list_kernel<4><<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
+        launch_list<4>(term, g, block, stream);
       break;
     case Engine::kWarp: {
       const int warps_per_block = block / 32;

@@ -21,17 +21,27 @@ class NeighbourList {
   NeighbourList& operator=(const NeighbourList&) = delete;
 
   // Lists the particles within `radius` of each active particle of p (sorted by bucket,
-  // ranges in g), in the order the bucket engines visit them. When a particle has more
-  // neighbours than the capacity, grows it and builds again (one host sync per build).
-  void build(const ParticleView& p, const DeviceBuckets& g, real radius, cudaStream_t stream);
-  DeviceList view() const { return {count_.get(), index_.get(), pitch_}; }
+  // ranges in g), in the order the bucket engines visit them; compact: as 16-bit offsets
+  // where every offset fits. When a particle has more neighbours than the capacity,
+  // grows it and builds again (one host sync per build).
+  void build(const ParticleView& p, const DeviceBuckets& g, real radius, bool compact,
+             cudaStream_t stream);
+  DeviceList view() const;
   int capacity() const { return capacity_; }
-  std::size_t bytes() const { return (index_.size() + count_.size()) * sizeof(int); }
+  bool compact() const { return compact_; }
+  // The form asked for at the last build (compact() may have fallen back from it).
+  bool asked_compact() const { return asked_compact_; }
+  std::size_t bytes() const {
+    return index_.size() * sizeof(int) + offset_.size() * sizeof(short) +
+           count_.size() * sizeof(int);
+  }
 
  private:
   int capacity_ = 64, pitch_ = 0;
-  DeviceBuffer<int> count_, index_, max_count_;
-  int* h_max_count_ = nullptr;  // pinned
+  bool compact_ = false, asked_compact_ = false;
+  DeviceBuffer<int> count_, index_, stats_;
+  DeviceBuffer<short> offset_;
+  int* h_stats_ = nullptr;  // pinned
 };
 
 }  // namespace mps::cuda

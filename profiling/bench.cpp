@@ -146,11 +146,12 @@ const struct GpuVariant {
                     {"warp", 128, "GPU warp/bucket: 128"},
                     {"warp", 256, "GPU warp/bucket: 256"},
                     {"thread", 128, "GPU thread/particle, rows (baseline): 128"},
-                    {"list-batch1", 128, "GPU Verlet list, 1 entry at a time: 128"},
-                    {"list", 64, "GPU Verlet list, 4 entries at a time: 64"},
-                    {"list", 128, "GPU Verlet list, 4 entries at a time: 128"},
-                    {"list", 256, "GPU Verlet list, 4 entries at a time: 256"},
-                    {"list-batch8", 128, "GPU Verlet list, 8 entries at a time: 128"}};
+                    {"list-batch1", 128, "GPU Verlet list, 1 entry at a time, 16-bit: 128"},
+                    {"list", 64, "GPU Verlet list, 4 at a time, 16-bit: 64"},
+                    {"list", 128, "GPU Verlet list, 4 at a time, 16-bit: 128"},
+                    {"list", 256, "GPU Verlet list, 4 at a time, 16-bit: 256"},
+                    {"list-batch8", 128, "GPU Verlet list, 8 at a time, 16-bit: 128"},
+                    {"list-wide", 128, "GPU Verlet list, 4 at a time, 32-bit entries: 128"}};
 
 // The density pass of every variant after each of the first o.steps steps of the
 // default solver, on the same state.

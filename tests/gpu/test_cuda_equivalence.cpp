@@ -31,10 +31,10 @@ struct EngineCase {
   int block;
 };
 
-const EngineCase kEngines[] = {{"opt1", 64},  {"opt2", 16},         {"opt2", 32},
-                               {"opt2", 64},  {"opt2", 128},        {"warp", 128},
-                               {"warp", 256}, {"thread", 128},      {"list", 64},
-                               {"list", 128}, {"list-batch1", 128}, {"list-batch8", 128}};
+const EngineCase kEngines[] = {
+    {"opt1", 64},         {"opt2", 16},         {"opt2", 32},      {"opt2", 64}, {"opt2", 128},
+    {"warp", 128},        {"warp", 256},        {"thread", 128},   {"list", 64}, {"list", 128},
+    {"list-batch1", 128}, {"list-batch8", 128}, {"list-wide", 128}};
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
