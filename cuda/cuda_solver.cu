@@ -127,14 +127,18 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
   }
   MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
   MPS_CUDA_CHECK(cudaMallocHost(&h_dt_, sizeof(double)));
-  MPS_CUDA_CHECK(cudaMallocHost(&h_reductions_, 3 * sizeof(unsigned int)));
+  MPS_CUDA_CHECK(cudaHostAlloc(&h_reductions_, 3 * sizeof(unsigned int), cudaHostAllocMapped));
+  std::memset(h_reductions_, 0, 3 * sizeof(unsigned int));
+  MPS_CUDA_CHECK(
+      cudaHostGetDevicePointer(reinterpret_cast<void**>(&d_reductions_out_), h_reductions_, 0));
   std::vector<int> table(27 * std::size_t(grid_.num_buckets()));
   for (int b = 0; b < grid_.num_buckets(); ++b)
     for (int k = 0; k < 27; ++k) table[27 * std::size_t(b) + k] = grid_.buckets()[b].neighbour[k];
   neighbours_d_.resize(table.size());
   neighbours_d_.upload(table.data(), table.size(), stream_);
   dt_d_.resize(1);
-  reductions_d_.resize(3);
+  reductions_d_.resize(4);
+  MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
   list_skin_ = real(grid_.side() * params_.bucket_skin / (1 + params_.bucket_skin));
   for (auto& pair : stage_events_)
     for (cudaEvent_t& e : pair) MPS_CUDA_CHECK(cudaEventCreate(&e));
@@ -308,12 +312,12 @@ void CudaSolver::min_pressure() {
 void CudaSolver::gradient_and_correct() {
   const StageArgs a = args();
   launch_pressure_gradient(a);
-  launch_correct(a, dt_d_.get(), grid_.geometry());
+  launch_correct(a, dt_d_.get(), grid_.geometry(), uses_list() ? sorted_pos_d_.get() : nullptr,
+                 {reductions_d_.get(), d_reductions_out_});
 }
 
+// The correction kernel has reduced the step's maxima into h_reductions_.
 real CudaSolver::max_fluid_speed() {
-  launch_max_speed2(args(), uses_list() ? sorted_pos_d_.get() : nullptr, reductions_d_.get());
-  reductions_d_.download(h_reductions_, 3, stream_);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
   active_ = long(particles_.size()) - long(h_reductions_[2]);
   float max2[2] = {};

@@ -110,7 +110,9 @@ class CudaSolver : public Solver {
   long sort_count_ = 0;
   // Pinned host scalars for the asynchronous copies of dt and the step's reductions.
   double* h_dt_ = nullptr;
-  unsigned int* h_reductions_ = nullptr;  // speed^2 bits, displacement^2 bits, inactive
+  // Mapped: speed^2 bits, displacement^2 bits, inactive count (step_reductions.cuh).
+  unsigned int* h_reductions_ = nullptr;
+  unsigned int* d_reductions_out_ = nullptr;  // the same memory, as the device sees it
   cudaEvent_t stage_events_[kNumStages][2] = {};
   StageGraph graphs_[2];  // one per ping-pong side
   bool use_graphs_ = true, capturing_ = false;

@@ -7,6 +7,7 @@
 #include "mps/pair_terms.hpp"
 #include "mps/params.hpp"
 #include "neighbour_engines.cuh"
+#include "step_reductions.cuh"
 
 namespace mps::cuda {
 
@@ -29,10 +30,8 @@ void launch_pressure_gradient(const StageArgs& a);
 // Per-particle updates; d_dt is the step's dt in device memory.
 void launch_predict(const StageArgs& a, const double* d_dt);
 void launch_apply_collision(const StageArgs& a, const double* d_dt);
-void launch_correct(const StageArgs& a, const double* d_dt, const GridGeometry& grid);
-// Largest squared fluid speed and squared displacement from d_ref (0 without it) as
-// float bits (non-negative floats order as integers) in d_out[0] and [1]; the number
-// of inactive particles in d_out[2].
-void launch_max_speed2(const StageArgs& a, const Vec4* d_ref, unsigned int* d_out);
+// Proc 5, and the step's reductions (displacements from d_ref; none without it).
+void launch_correct(const StageArgs& a, const double* d_dt, const GridGeometry& grid,
+                    const Vec4* d_ref, const StepReductions& reductions);
 
 }  // namespace mps::cuda

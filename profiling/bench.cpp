@@ -289,7 +289,8 @@ std::string markdown(const Report& r, const Options& o) {
   }
   if (!r.step_runs.empty()) {
     m << "\nGPU step per stage (CUDA events, mean ms per step; the sort includes the list "
-         "build):\n\n| stage |";
+         "build; the max speed is reduced inside the gradient stage's correction, its row is "
+         "the wait for the step's end):\n\n| stage |";
     for (const StepRun& run : r.step_runs) m << " " << run.engine << " |";
     m << "\n|---|";
     for (std::size_t k = 0; k < r.step_runs.size(); ++k) m << "---|";

@@ -246,11 +246,12 @@ std::string domain_exits(const ParticleSet& p, const PhysicsParams& k) {
   std::array<long, 7> count{};  // x min, x max, y min, ..., non-finite
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.type[i] != kInactive) continue;
-    const std::array<double, 3> r = {p.position[i].x, p.position[i].y, p.position[i].z};
+    const std::array<real, 3> r = {p.position[i].x, p.position[i].y, p.position[i].z};
     int face = 6;
-    for (int a = 0; a < k.dim && face == 6; ++a) {
-      if (r[a] < k.domain_min[a]) face = 2 * a;
-      if (r[a] > k.domain_max[a]) face = 2 * a + 1;
+    // The tests of bucket_of(), in the same precision: a particle on the upper face left.
+    for (int a = 0; a < k.dim && face == 6 && std::isfinite(r[0] + r[1] + r[2]); ++a) {
+      if (r[a] < real(k.domain_min[a])) face = 2 * a;
+      if (!(r[a] < real(k.domain_max[a]))) face = 2 * a + 1;
     }
     ++count[face];
   }
