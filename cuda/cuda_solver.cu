@@ -140,9 +140,8 @@ CudaSolver::CudaSolver(const Case& c, const SolverOptions& options)
   reductions_d_.resize(4);
   MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
   list_skin_ = real(grid_.side() * params_.bucket_skin / (1 + params_.bucket_skin));
-  for (StageClock& clock : clocks_)
-    for (auto& pair : clock.events)
-      for (cudaEvent_t& e : pair) MPS_CUDA_CHECK(cudaEventCreate(&e));
+  for (auto& pair : stage_events_)
+    for (cudaEvent_t& e : pair) MPS_CUDA_CHECK(cudaEventCreate(&e));
   upload_state();
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
@@ -151,12 +150,10 @@ CudaSolver::~CudaSolver() {
   cudaStreamSynchronize(stream_);
   cudaFreeHost(h_dt_);
   cudaFreeHost(h_reductions_);
-  for (StageClock& clock : clocks_)
-    for (auto& pair : clock.events)
-      for (cudaEvent_t e : pair) cudaEventDestroy(e);
-  for (auto& side : graphs_)
-    for (StageGraph& g : side)
-      if (g.exec) cudaGraphExecDestroy(g.exec);
+  for (auto& pair : stage_events_)
+    for (cudaEvent_t e : pair) cudaEventDestroy(e);
+  for (StageGraph& g : graphs_)
+    if (g.exec) cudaGraphExecDestroy(g.exec);
   cudaStreamDestroy(stream_);
 }
 
@@ -349,24 +346,22 @@ void CudaSolver::run_stages() {
                      cfg_.block_size,
                      cfg_.list_batch,
                      cfg_.engine};
-  StageGraph& graph = graphs_[current_][clock_];
+  StageGraph& graph = graphs_[current_];
   if (graph.exec == nullptr || !(graph.key == key)) capture(graph, key);
   *h_dt_ = dt_;  // the graph's first node copies it to the device
   nvtxRangePushA("stages (CUDA graph)");
   MPS_CUDA_CHECK(cudaGraphLaunch(graph.exec, stream_));
   nvtxRangePop();
   for (int s = 0; s < kNumStages; ++s)
-    if (graph.stages[s]) clocks_[clock_].pending[s] = true;
-  collect_stage_times(1 - clock_);  // the last step's, while the GPU runs this one
+    if (graph.stages[s]) stage_pending_[s] = true;
 }
 
 void CudaSolver::capture(StageGraph& graph, const GraphKey& key) {
   if (graph.exec) MPS_CUDA_CHECK(cudaGraphExecDestroy(graph.exec));
   graph.exec = nullptr;
-  bool* clock_pending = clocks_[clock_].pending;
   bool pending[kNumStages];
-  std::copy(clock_pending, clock_pending + kNumStages, pending);
-  std::fill(clock_pending, clock_pending + kNumStages, false);
+  std::copy(std::begin(stage_pending_), std::end(stage_pending_), pending);
+  std::fill(std::begin(stage_pending_), std::end(stage_pending_), false);
   MPS_CUDA_CHECK(cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal));
   capturing_ = true;
   cudaGraph_t captured = nullptr;
@@ -385,8 +380,8 @@ void CudaSolver::capture(StageGraph& graph, const GraphKey& key) {
   MPS_CUDA_CHECK(made);
   graph.key = key;
   for (int s = 0; s < kNumStages; ++s) {
-    graph.stages[s] = clock_pending[s];
-    clock_pending[s] = pending[s];
+    graph.stages[s] = stage_pending_[s];
+    stage_pending_[s] = pending[s];
   }
 }
 
@@ -398,33 +393,27 @@ void CudaSolver::record(cudaEvent_t event) {
     MPS_CUDA_CHECK(cudaEventRecord(event, stream_));
 }
 
-// Steps alternate between two sets of stage events, so that the last step's times are
-// read while the GPU runs the current one (run_stages), not while it waits.
 void CudaSolver::stage_begin(Stage s) {
-  if (s == kSort) {
-    collect_stage_times(1 - clock_);  // if run_stages did not
-    clock_ = 1 - clock_;
-  }
+  if (s == kSort) collect_stage_times();
   nvtxRangePushA(stage_name(s));  // Nsight Systems shows each stage by name
-  record(clocks_[clock_].events[s][0]);
+  record(stage_events_[s][0]);
 }
 
 void CudaSolver::stage_end(Stage s) {
-  record(clocks_[clock_].events[s][1]);
+  record(stage_events_[s][1]);
   nvtxRangePop();
-  clocks_[clock_].pending[s] = true;
+  stage_pending_[s] = true;
 }
 
-// Adds the GPU time of the stages recorded with one set of events.
-void CudaSolver::collect_stage_times(int clock) {
-  StageClock& c = clocks_[clock];
+// Adds the GPU time of the stages of the last step; called before the next one starts.
+void CudaSolver::collect_stage_times() {
   for (int s = 0; s < kNumStages; ++s) {
-    if (!c.pending[s]) continue;
-    MPS_CUDA_CHECK(cudaEventSynchronize(c.events[s][1]));
+    if (!stage_pending_[s]) continue;
+    MPS_CUDA_CHECK(cudaEventSynchronize(stage_events_[s][1]));
     float ms = 0;
-    MPS_CUDA_CHECK(cudaEventElapsedTime(&ms, c.events[s][0], c.events[s][1]));
+    MPS_CUDA_CHECK(cudaEventElapsedTime(&ms, stage_events_[s][0], stage_events_[s][1]));
     stage_seconds_[s] += 1e-3 * ms;
-    c.pending[s] = false;
+    stage_pending_[s] = false;
   }
 }
 
@@ -447,8 +436,7 @@ void CudaSolver::neighbour_pass(Stage stage) {
 }
 
 const ParticleSet& CudaSolver::host_particles() {
-  collect_stage_times(0);
-  collect_stage_times(1);
+  collect_stage_times();
   transfer(false);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
   return particles_;

@@ -85,7 +85,7 @@ class CudaSolver : public Solver {
   void record(cudaEvent_t event);
   void upload_state();
   void transfer(bool to_device);
-  void collect_stage_times(int clock);
+  void collect_stage_times();
   void upload_dt();
   StageArgs args();
   DeviceBuckets device_buckets();
@@ -113,14 +113,10 @@ class CudaSolver : public Solver {
   // Mapped: speed^2 bits, displacement^2 bits, inactive count (step_reductions.cuh).
   unsigned int* h_reductions_ = nullptr;
   unsigned int* d_reductions_out_ = nullptr;  // the same memory, as the device sees it
-  struct StageClock {
-    cudaEvent_t events[kNumStages][2] = {};
-    bool pending[kNumStages] = {};
-  };
-  StageClock clocks_[2];  // alternate steps
-  int clock_ = 0;
-  StageGraph graphs_[2][2];  // per ping-pong side and stage clock
+  cudaEvent_t stage_events_[kNumStages][2] = {};
+  StageGraph graphs_[2];  // one per ping-pong side
   bool use_graphs_ = true, capturing_ = false;
+  bool stage_pending_[kNumStages] = {};
 };
 
 }  // namespace mps::cuda
