@@ -56,7 +56,8 @@ namespace {
 std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, bool list) {
   std::size_t per_particle =
       2 * (2 * sizeof(Vec3) + 1 + 8) + sizeof(Vec3) + 3 * sizeof(real) + 4 * sizeof(int) + 16;
-  if (list) per_particle += sizeof(Vec4) + (64 + 1) * sizeof(int);  // list of 64 to start
+  if (list)  // the positions of the last sort, a count and a first list of 32-bit entries
+    per_particle += sizeof(Vec4) + (NeighbourList::kInitialCapacity + 1) * sizeof(int);
   return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
 }
 
@@ -72,21 +73,15 @@ EngineConfig engine_config(const SolverOptions& o) {
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
     if (cfg.block_size % 32 != 0 || cfg.block_size > 1024)
       throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
-  } else if (o.engine.empty() || o.engine.rfind("list", 0) == 0) {
+  } else if (o.engine.empty() || o.engine == "list" || o.engine == "list-batch1" ||
+             o.engine == "list-batch8" || o.engine == "list-wide") {
     // The fastest measured passes and step on an H100 (profiling/RESULTS.md): the
     // default. The variants exist for the benchmark's comparison: one entry at a time,
     // eight at a time, 32-bit entries.
     cfg.engine = Engine::kList;
     cfg.block_size = o.block_size > 0 ? o.block_size : 128;
-    if (o.engine == "list-batch1")
-      cfg.list_batch = 1;
-    else if (o.engine == "list-batch8")
-      cfg.list_batch = 8;
-    else if (o.engine == "list-wide")
-      cfg.list_compact = false;
-    else if (!o.engine.empty() && o.engine != "list")
-      throw std::runtime_error("unknown CUDA engine '" + o.engine +
-                               "' (list, list-batch1, list-batch8, list-wide)");
+    cfg.list_batch = o.engine == "list-batch1" ? 1 : (o.engine == "list-batch8" ? 8 : 4);
+    cfg.list_compact = o.engine != "list-wide";
   } else if (o.engine == "opt1") {
     cfg.engine = Engine::kOpt1;
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
@@ -95,7 +90,8 @@ EngineConfig engine_config(const SolverOptions& o) {
     cfg.block_size = o.block_size > 0 ? o.block_size : 64;
   } else {
     throw std::runtime_error("unknown CUDA engine '" + o.engine +
-                             "' (opt1, opt2, warp, thread, list)");
+                             "' (opt1, opt2, warp, thread, list, list-batch1, list-batch8, "
+                             "list-wide)");
   }
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
@@ -338,10 +334,8 @@ real CudaSolver::max_fluid_speed() {
 void CudaSolver::run_stages() {
   if (!use_graphs_ || hooks_ != nullptr) return Solver::run_stages();
   ensure_list();  // builds synchronise, which a capture may not
-  const DeviceList list = list_.view();
-  const void* entries = list.offset ? static_cast<const void*>(list.offset) : list.index;
   const GraphKey key{arrays_[current_].pos.get(),
-                     entries,
+                     list_.entries(),
                      int(particles_.size()),
                      cfg_.block_size,
                      cfg_.list_batch,

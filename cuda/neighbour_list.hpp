@@ -26,7 +26,13 @@ class NeighbourList {
   // grows it and builds again (one host sync per build).
   void build(const ParticleView& p, const DeviceBuckets& g, real radius, bool compact,
              cudaStream_t stream);
+  static constexpr int kInitialCapacity = 64;
+
   DeviceList view() const;
+  // The entries' storage, in whichever form is in use (identifies the list's memory).
+  const void* entries() const {
+    return compact_ ? static_cast<const void*>(offset_.get()) : index_.get();
+  }
   int capacity() const { return capacity_; }
   bool compact() const { return compact_; }
   // The form asked for at the last build (compact() may have fallen back from it).
@@ -37,7 +43,7 @@ class NeighbourList {
   }
 
  private:
-  int capacity_ = 64, pitch_ = 0;
+  int capacity_ = kInitialCapacity, pitch_ = 0;
   bool compact_ = false, asked_compact_ = false;
   DeviceBuffer<int> count_, index_, stats_;
   DeviceBuffer<short> offset_;

@@ -37,10 +37,29 @@ struct ParticleSet {
     id.push_back(static_cast<std::int64_t>(id.size()));
   }
 
+  // Every field re-ordered: new k = old order[k].
+  template <class Index>
+  void reorder(const std::vector<Index>& order) {
+    permute(position, order);
+    permute(velocity, order);
+    permute(pressure, order);
+    permute(number_density, order);
+    permute(type, order);
+    permute(id, order);
+  }
+
   std::size_t count(std::int8_t t) const {
     std::size_t c = 0;
     for (auto v : type) c += (v == t);
     return c;
+  }
+
+ private:
+  template <class T, class Index>
+  static void permute(std::vector<T>& v, const std::vector<Index>& order) {
+    std::vector<T> sorted(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = v[std::size_t(order[k])];
+    v.swap(sorted);
   }
 };
 

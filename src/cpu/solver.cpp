@@ -28,13 +28,6 @@ void with_weights(Scheme scheme, Fn&& fn) {
     fn(TextbookWeights{});
 }
 
-template <class T>
-void apply_order(std::vector<T>& v, const std::vector<int>& order) {
-  std::vector<T> sorted(v.size());
-  for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = v[order[k]];
-  v.swap(sorted);
-}
-
 #ifdef _OPENMP
 omp_sched_t omp_kind(Schedule s) {
   switch (s) {
@@ -212,12 +205,7 @@ void Solver::sort_by_bucket() {
   active_ = sum - (n - start[nb]);
   order_.resize(n);
   for (int i = 0; i < n; ++i) order_[start[sort_keys_[i]]++] = i;
-  apply_order(particles_.position, order_);
-  apply_order(particles_.velocity, order_);
-  apply_order(particles_.pressure, order_);
-  apply_order(particles_.number_density, order_);
-  apply_order(particles_.type, order_);
-  apply_order(particles_.id, order_);
+  particles_.reorder(order_);
 }
 
 void Solver::neighbour_pass(Stage stage) {

@@ -23,13 +23,6 @@ std::vector<T> gather_field(MPI_Comm comm, const std::vector<T>& local,
   return all;
 }
 
-template <class T>
-void apply_order(std::vector<T>& v, const std::vector<std::size_t>& order) {
-  std::vector<T> sorted(v.size());
-  for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = v[order[k]];
-  v.swap(sorted);
-}
-
 }  // namespace
 
 ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) {
@@ -52,12 +45,7 @@ ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) 
   std::iota(order.begin(), order.end(), std::size_t(0));
   std::sort(order.begin(), order.end(),
             [&](std::size_t a, std::size_t b) { return all.id[a] < all.id[b]; });
-  apply_order(all.position, order);
-  apply_order(all.velocity, order);
-  apply_order(all.pressure, order);
-  apply_order(all.number_density, order);
-  apply_order(all.type, order);
-  apply_order(all.id, order);
+  all.reorder(order);
   return all;
 }
 

@@ -169,6 +169,13 @@ TEST_F(CudaTest, EveryStageMatchesCpuOnDamBreakParticles) {
   }
 }
 
+// Where each particle id sits in a set (ids are 0 .. n-1).
+std::vector<int> index_by_id(const ParticleSet& p) {
+  std::vector<int> where(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) where[p.id[i]] = int(i);
+  return where;
+}
+
 // The list engine keeps its order and lists over several steps. After 200 steps of a
 // dam break, its passes must still see every pair within re: against a CPU pass on
 // the same positions, freshly sorted.
@@ -194,8 +201,7 @@ TEST_F(CudaTest, ListEngineBetweenSortsMatchesFreshlySortedCpu) {
     cpu.neighbour_pass(st);
     const ParticleSet& pg = gpu->host_particles();
     const ParticleSet& pc = cpu.host_particles();
-    std::vector<int> where(pg.size());
-    for (std::size_t i = 0; i < pg.size(); ++i) where[pg.id[i]] = int(i);
+    const std::vector<int> where = index_by_id(pg);
     std::vector<real> gpu_density(pc.size());
     std::vector<Vec3> gpu_accel(pc.size());
     const std::vector<Vec3>& accel = gpu->host_accel();
@@ -232,8 +238,7 @@ void compare_runs(const std::string& name, int steps, double position_tol) {
   const ParticleSet& pc = cpu.host_particles();
   const ParticleSet& pg = gpu->host_particles();
   EXPECT_EQ(pc.count(kInactive), pg.count(kInactive));
-  std::vector<int> where(pc.size());
-  for (std::size_t i = 0; i < pg.size(); ++i) where[pg.id[i]] = int(i);
+  const std::vector<int> where = index_by_id(pg);
   double worst = 0;
   for (std::size_t i = 0; i < pc.size(); ++i) {
     const Vec3 d = pc.position[i] - pg.position[where[pc.id[i]]];
