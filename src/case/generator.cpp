@@ -62,12 +62,7 @@ ParticleSet generate_particles(const TankLattice& t) {
   ParticleSet set;
   const ParticleCounts counts = count_particles(t);
   const auto n = static_cast<std::size_t>(counts.total());
-  set.position.reserve(n);
-  set.velocity.reserve(n);
-  set.pressure.reserve(n);
-  set.number_density.reserve(n);
-  set.type.reserve(n);
-  set.id.reserve(n);
+  set.reserve(n);
   for_each_point(t.fluid_first, t.fluid_last,
                  [&](const Index3& i) { set.add(position_of(t, i), t.fluid_velocity, kFluid); });
   Index3 first{}, last{};

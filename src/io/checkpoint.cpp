@@ -61,35 +61,6 @@ void check_format(hid_t f) {
   }
 }
 
-// Every particle dataset must describe the same N particles.
-std::size_t particle_count(hid_t f) {
-  const auto position = h5::dataset_shape(f, "position");
-  if (position.size() != 2 || position[1] != 3) throw IoError("position is not an N x 3 table");
-  const hsize_t n = position[0];
-  if (h5::dataset_shape(f, "velocity") != std::vector<hsize_t>{n, 3}) {
-    throw IoError("velocity does not match position's N x 3");
-  }
-  for (const char* name : {"pressure", "number_density", "type", "id"}) {
-    if (h5::dataset_shape(f, name) != std::vector<hsize_t>{n}) {
-      throw IoError(std::string(name) + " does not have position's length " + std::to_string(n));
-    }
-  }
-  return static_cast<std::size_t>(n);
-}
-
-void read_particles(hid_t f, ParticleSet& p) {
-  const std::size_t n = particle_count(f);
-  ParticleSet in;
-  in.resize(n);
-  h5::read_dataset<real>(f, "position", in.position.data(), 3 * n);
-  h5::read_dataset<real>(f, "velocity", in.velocity.data(), 3 * n);
-  h5::read_dataset<real>(f, "pressure", in.pressure.data(), n);
-  h5::read_dataset<real>(f, "number_density", in.number_density.data(), n);
-  h5::read_dataset<std::int8_t>(f, "type", in.type.data(), n);
-  h5::read_dataset<std::int64_t>(f, "id", in.id.data(), n);
-  p = std::move(in);
-}
-
 CheckpointState read_state(hid_t f) {
   CheckpointState s;
   s.step = static_cast<long>(h5::read_attribute<std::int64_t>(f, "step"));
@@ -131,8 +102,7 @@ void read_checkpoint(const std::string& path, ParticleSet& particles, Checkpoint
     check_format(file.get());
     // Read into temporaries so a failure leaves the caller's objects untouched.
     CheckpointState s = read_state(file.get());
-    ParticleSet p;
-    read_particles(file.get(), p);
+    ParticleSet p = h5::read_particles(file.get());
     state = std::move(s);
     particles = std::move(p);
   } catch (const IoError& e) {

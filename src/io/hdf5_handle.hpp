@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "mps/io.hpp"
@@ -120,19 +121,30 @@ void write_dataset(hid_t file, const std::string& name, const void* data, std::s
   }
 }
 
-// The particle datasets shared by snapshots and checkpoints, in the solver's real type.
+// How a field's element is stored: a Vec3 as three reals (an N x 3 table), anything
+// else as itself (a 1-D array).
+template <class T>
+struct FieldLayout {
+  using Element = T;
+  static constexpr std::size_t components = 1;
+};
+template <>
+struct FieldLayout<Vec3> {
+  using Element = real;
+  static constexpr std::size_t components = 3;
+};
+static_assert(sizeof(Vec3) == 3 * sizeof(real), "Vec3 must be three packed reals");
+
+// The particle datasets shared by snapshots and checkpoints: one per field, named after it.
 inline void write_particles(hid_t file, const ParticleSet& p) {
-  const std::size_t n = p.size();
-  if (p.velocity.size() != n || p.pressure.size() != n || p.number_density.size() != n ||
-      p.type.size() != n || p.id.size() != n) {
-    throw IoError("particle arrays have different lengths");
-  }
-  write_dataset<real>(file, "position", p.position.data(), n, 3);
-  write_dataset<real>(file, "velocity", p.velocity.data(), n, 3);
-  write_dataset<real>(file, "pressure", p.pressure.data(), n);
-  write_dataset<real>(file, "number_density", p.number_density.data(), n);
-  write_dataset<std::int8_t>(file, "type", p.type.data(), n);
-  write_dataset<std::int64_t>(file, "id", p.id.data(), n);
+  if (!p.consistent()) throw IoError("particle arrays have different lengths");
+  for_each_field(
+      [&](const char* name, const auto& a) {
+        using L = FieldLayout<typename std::decay_t<decltype(a)>::value_type>;
+        write_dataset<typename L::Element>(file, name, a.data(), a.size(),
+                                           L::components == 1 ? 0 : L::components);
+      },
+      p);
 }
 
 inline Handle open_dataset(hid_t file, const std::string& name) {
@@ -161,6 +173,27 @@ void read_dataset(hid_t file, const std::string& name, void* data, std::size_t c
   if (H5Dread(set.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
     throw IoError("cannot read dataset " + name);
   }
+}
+
+// Every particle dataset, each checked to describe the same N particles as position.
+inline ParticleSet read_particles(hid_t file) {
+  const auto position = dataset_shape(file, "position");
+  if (position.size() != 2 || position[1] != 3) throw IoError("position is not an N x 3 table");
+  const hsize_t n = position[0];
+  ParticleSet p;
+  p.resize(static_cast<std::size_t>(n));
+  for_each_field(
+      [&](const char* name, auto& a) {
+        using L = FieldLayout<typename std::decay_t<decltype(a)>::value_type>;
+        const std::vector<hsize_t> want =
+            L::components == 1 ? std::vector<hsize_t>{n} : std::vector<hsize_t>{n, L::components};
+        if (dataset_shape(file, name) != want)
+          throw IoError(std::string(name) + " does not match position's " + std::to_string(n) +
+                        (L::components == 1 ? " rows" : " x 3"));
+        read_dataset<typename L::Element>(file, name, a.data(), a.size() * L::components);
+      },
+      p);
+  return p;
 }
 
 template <class T>

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 #include <utility>
 
 #include "hdf5_handle.hpp"
@@ -13,9 +14,6 @@ namespace mps {
 namespace {
 
 namespace fs = std::filesystem;
-
-// Vec3 arrays are written as N x 3 tables straight from memory.
-static_assert(sizeof(Vec3) == 3 * sizeof(real), "Vec3 must be three packed reals");
 
 std::string snapshot_name(int index) {
   char name[32];
@@ -58,21 +56,40 @@ void attribute(std::ostream& out, const std::string& file, const std::string& se
   out << "        </Attribute>\n";
 }
 
+// XDMF's name of a field's element type.
+template <class T>
+const char* xdmf_number_type() {
+  using E = typename h5::FieldLayout<T>::Element;
+  if constexpr (std::is_floating_point_v<E>) return "Float";
+  if constexpr (sizeof(E) == 1) return "Char";
+  return "Int";
+}
+
+// One uniform grid per snapshot: position is the geometry, every other field an attribute.
 void grid(std::ostream& out, const std::string& file, double time, std::size_t n) {
   const std::string scalar = std::to_string(n);
   const std::string vector = scalar + " 3";
   out << "      <Grid Name=\"" << file << "\" GridType=\"Uniform\">\n"
       << "        <Time Value=\"" << format_time(time) << "\"/>\n"
       << "        <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"" << n
-      << "\" NodesPerElement=\"1\"/>\n"
-      << "        <Geometry GeometryType=\"XYZ\">\n";
-  data_item(out, file, "position", vector, "Float", sizeof(real));
-  out << "        </Geometry>\n";
-  attribute(out, file, "velocity", "Vector", vector, "Float", sizeof(real));
-  attribute(out, file, "pressure", "Scalar", scalar, "Float", sizeof(real));
-  attribute(out, file, "number_density", "Scalar", scalar, "Float", sizeof(real));
-  attribute(out, file, "type", "Scalar", scalar, "Char", 1);
-  attribute(out, file, "id", "Scalar", scalar, "Int", 8);
+      << "\" NodesPerElement=\"1\"/>\n";
+  const ParticleSet layout;  // empty: only the field names and types are visited
+  for_each_field(
+      [&](const char* name, const auto& a) {
+        using T = typename std::decay_t<decltype(a)>::value_type;
+        using L = h5::FieldLayout<T>;
+        const std::string dims = L::components == 1 ? scalar : vector;
+        const std::size_t precision = sizeof(typename L::Element);
+        if (std::string(name) == "position") {
+          out << "        <Geometry GeometryType=\"XYZ\">\n";
+          data_item(out, file, name, dims, xdmf_number_type<T>(), precision);
+          out << "        </Geometry>\n";
+        } else {
+          attribute(out, file, name, L::components == 1 ? "Scalar" : "Vector", dims,
+                    xdmf_number_type<T>(), precision);
+        }
+      },
+      layout);
   out << "      </Grid>\n";
 }
 

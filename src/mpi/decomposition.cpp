@@ -89,13 +89,7 @@ ParticleSet slab_particles(const ParticleSet& p, const Decomposition& d, const G
                            int rank) {
   ParticleSet out;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (d.owner(column_of(p.position[i], g)) != rank) continue;
-    out.position.push_back(p.position[i]);
-    out.velocity.push_back(p.velocity[i]);
-    out.pressure.push_back(p.pressure[i]);
-    out.number_density.push_back(p.number_density[i]);
-    out.type.push_back(p.type[i]);
-    out.id.push_back(p.id[i]);
+    if (d.owner(column_of(p.position[i], g)) == rank) out.append(p, i);
   }
   return out;
 }

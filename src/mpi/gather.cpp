@@ -33,12 +33,9 @@ ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) 
   const int n = static_cast<int>(local.size());
   MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
   ParticleSet all;
-  all.position = gather_field(comm, local.position, counts, root);
-  all.velocity = gather_field(comm, local.velocity, counts, root);
-  all.pressure = gather_field(comm, local.pressure, counts, root);
-  all.number_density = gather_field(comm, local.number_density, counts, root);
-  all.type = gather_field(comm, local.type, counts, root);
-  all.id = gather_field(comm, local.id, counts, root);
+  for_each_field([&](const char*, auto& to, const auto& from) {
+    to = gather_field(comm, from, counts, root);
+  }, all, local);
   if (rank != root) return all;
   // by id: files and comparisons that do not depend on the rank count
   std::vector<std::size_t> order(all.size());

@@ -7,13 +7,18 @@
 namespace mps {
 namespace {
 
-// What a migrating particle or a new halo copy carries: every field.
-struct Record {
-  Vec3 pos, vel;
-  real pressure, number_density;
-  std::int64_t id;
-  std::int8_t type;
-};
+// A migrating particle or a new halo copy travels as its packed record: every field.
+using Records = std::vector<unsigned char>;
+
+void pack_record(Records& out, const ParticleSet& p, std::size_t i) {
+  out.resize(out.size() + kParticleRecordBytes);
+  p.pack(i, out.data() + out.size() - kParticleRecordBytes);
+}
+
+std::size_t record_count(const Records& r) {
+  return r.size() / kParticleRecordBytes;
+}
+
 // What a refresh carries.
 struct Motion {
   Vec3 pos, vel;
@@ -35,35 +40,6 @@ class Timer {
   double& total_;
   double t0_;
 };
-
-Record record_of(const ParticleSet& p, std::size_t i) {
-  return {p.position[i], p.velocity[i], p.pressure[i], p.number_density[i], p.id[i], p.type[i]};
-}
-
-void append(ParticleSet& p, const Record& r) {
-  p.position.push_back(r.pos);
-  p.velocity.push_back(r.vel);
-  p.pressure.push_back(r.pressure);
-  p.number_density.push_back(r.number_density);
-  p.type.push_back(r.type);
-  p.id.push_back(r.id);
-}
-
-// Removes the particles marked in drop, keeping the order of the others.
-void remove_marked(ParticleSet& p, const std::vector<std::uint8_t>& drop) {
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (drop[i]) continue;
-    p.position[k] = p.position[i];
-    p.velocity[k] = p.velocity[i];
-    p.pressure[k] = p.pressure[i];
-    p.number_density[k] = p.number_density[i];
-    p.type[k] = p.type[i];
-    p.id[k] = p.id[i];
-    ++k;
-  }
-  p.resize(k);
-}
 
 template <class T>
 int bytes(const std::vector<T>& v) {
@@ -159,7 +135,7 @@ double HaloExchange::global_max(double local) {
 void HaloExchange::drop_halo(ParticleSet& p) {
   std::vector<std::uint8_t> drop(p.size());
   for (std::size_t i = 0; i < p.size(); ++i) drop[i] = is_halo_[p.id[i]];
-  remove_marked(p, drop);
+  p.remove_marked(drop);
   for (auto& ids : halo_ids_) {
     for (std::int64_t id : ids) is_halo_[id] = 0;
     ids.clear();
@@ -171,18 +147,19 @@ void HaloExchange::drop_halo(ParticleSet& p) {
 // Inactive particles stay where they are: no neighbour stage reads them.
 void HaloExchange::migrate(ParticleSet& p, int passes) {
   for (int pass = 0; pass < passes; ++pass) {
-    Pair<Record> out;
+    Pair<unsigned char> out;
     std::vector<std::uint8_t> leaving(p.size(), 0);
     for (std::size_t i = 0; i < p.size(); ++i) {
       if (!is_active(p.type[i])) continue;
       const int owner = d_.owner(column_of(p.position[i], g_));
       if (owner == rank_) continue;
-      out[owner < rank_ ? kLeft : kRight].push_back(record_of(p, i));
+      pack_record(out[owner < rank_ ? kLeft : kRight], p, i);
       leaving[i] = 1;
     }
-    remove_marked(p, leaving);
-    for (const auto& side : swap(out))
-      for (const Record& r : side) append(p, r);
+    p.remove_marked(leaving);
+    for (const Records& side : swap(out))
+      for (std::size_t k = 0; k < record_count(side); ++k)
+        p.append_packed(side.data() + k * kParticleRecordBytes);
   }
 }
 
@@ -192,7 +169,7 @@ void HaloExchange::migrate(ParticleSet& p, int passes) {
 // and the speed reduction skip walls, so the copies never move on their own and the
 // halo never counts in dt.
 void HaloExchange::build_halo(ParticleSet& p) {
-  Pair<Record> out;
+  Pair<unsigned char> out;
   for (auto& ids : sent_ids_) ids.clear();
   const int first = d_.first_column(rank_), last = d_.end_column(rank_) - 1;
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -200,17 +177,17 @@ void HaloExchange::build_halo(ParticleSet& p) {
     const int column = column_of(p.position[i], g_);
     for (int s : {kLeft, kRight}) {
       if (peer_[s] == MPI_PROC_NULL || column != (s == kLeft ? first : last)) continue;
-      out[s].push_back(record_of(p, i));
+      pack_record(out[s], p, i);
       sent_ids_[s].push_back(p.id[i]);
     }
   }
-  const Pair<Record> in = swap(out);
+  const Pair<unsigned char> in = swap(out);
   for (int s : {kLeft, kRight})
-    for (Record r : in[s]) {
-      if (is_fluid(r.type)) r.type = kWall;
-      append(p, r);
-      is_halo_[r.id] = 1;
-      halo_ids_[s].push_back(r.id);
+    for (std::size_t k = 0; k < record_count(in[s]); ++k) {
+      p.append_packed(in[s].data() + k * kParticleRecordBytes);
+      if (is_fluid(p.type.back())) p.type.back() = kWall;
+      is_halo_[p.id.back()] = 1;
+      halo_ids_[s].push_back(p.id.back());
     }
   stale_ = true;
 }
@@ -265,7 +242,7 @@ ParticleSet HaloExchange::owned(Solver& solver) {
   const ParticleSet& p = solver.local_particles();
   ParticleSet out;
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (!is_halo_[p.id[i]]) append(out, record_of(p, i));
+    if (!is_halo_[p.id[i]]) out.append(p, i);
   return out;
 }
 
