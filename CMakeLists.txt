@@ -78,7 +78,7 @@ endif()
 
 # --- core library: physics, case files, CPU path, I/O -------------------------------
 file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
-     src/physics/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp)
+     src/physics/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp src/solver/*.cpp)
 add_library(mps_core STATIC ${MPS_CORE_SOURCES})
 target_include_directories(mps_core PUBLIC include PRIVATE src)
 # -fno-math-errno lets sqrt vectorise in the SIMD density loop.
@@ -123,6 +123,7 @@ endif()
 # --- backend choice: make_solver() over the CPU and (when built) CUDA solvers ---------
 add_library(mps_backends STATIC src/backends.cpp)
 target_compile_options(mps_backends PRIVATE ${MPS_WARNINGS})
+target_include_directories(mps_backends PRIVATE src)
 target_link_libraries(mps_backends PUBLIC mps_core)
 if(MPS_HAVE_CUDA)
   target_link_libraries(mps_backends PUBLIC mps_cuda)

@@ -2,7 +2,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "cuda_solver.hpp"
+#include "cuda_backend.hpp"
 #include "device_buffer.hpp"
 #include "mps/gpu_bench.hpp"
 
@@ -77,9 +77,18 @@ double gpu_free_bytes() {
   return double(free_bytes);
 }
 
+namespace {
+
+cuda::CudaBackend& cuda_backend_of(Solver& solver) {
+  auto* gpu = dynamic_cast<cuda::CudaBackend*>(&solver.backend());
+  if (!gpu) throw std::invalid_argument("needs a solver on the CUDA backend");
+  return *gpu;
+}
+
+}  // namespace
+
 double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int block_size) {
-  auto* gpu = dynamic_cast<cuda::CudaSolver*>(&solver);
-  if (!gpu) throw std::invalid_argument("time_gpu_pass needs the CUDA solver");
+  cuda::CudaBackend* gpu = &cuda_backend_of(solver);
   SolverOptions o;
   o.engine = engine;
   o.block_size = block_size;
@@ -102,9 +111,7 @@ double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int
 }
 
 long gpu_sort_count(Solver& solver) {
-  auto* gpu = dynamic_cast<cuda::CudaSolver*>(&solver);
-  if (!gpu) throw std::invalid_argument("gpu_sort_count needs the CUDA solver");
-  return gpu->sort_count();
+  return cuda_backend_of(solver).sort_count();
 }
 
 }  // namespace mps::bench

@@ -19,6 +19,7 @@
 
 #include "cuda_check.hpp"
 #include "mps/pair_terms.hpp"
+#include "solver/engine_table.hpp"
 
 namespace mps::cuda {
 
@@ -53,7 +54,6 @@ struct DeviceBuckets {
   DeviceList list;
 };
 
-enum class Engine { kOpt1, kOpt2, kWarp, kThread, kList };
 
 struct EngineConfig {
   Engine engine = Engine::kWarp;
@@ -294,6 +294,8 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
           term, g);
       break;
     }
+    case Engine::kSimd:
+      throw std::logic_error(std::string(stage) + ": simd is a CPU engine");
   }
   MPS_CUDA_LAUNCHED(stage);
 }

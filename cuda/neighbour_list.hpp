@@ -2,7 +2,7 @@
 // lists the particles within the bucket side, re * (1 + skin), found through its 27
 // buckets once per sort; the neighbour passes then read ~40 list entries instead of
 // ~250 bucket candidates. Between sorts the list and the bucket ranges stay valid while
-// no particle has moved more than skin * re / 2 since the sort (CudaSolver checks).
+// no particle has moved more than skin * re / 2 since the sort (NeighbourSearch checks).
 #pragma once
 
 #include <cuda_runtime.h>

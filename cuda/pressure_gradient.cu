@@ -15,6 +15,13 @@ namespace {
 
 constexpr int kBlock = 256;
 
+int multiprocessor_count() {
+  int device = 0, sms = 0;
+  MPS_CUDA_CHECK(cudaGetDevice(&device));
+  MPS_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
+  return sms;
+}
+
 // Proc 5 and, on the corrected state, the step's reductions (step_reductions.cuh).
 __global__ void correct_kernel(ParticleView p, const double* d_dt, GridGeometry grid,
                                const Vec4* d_ref, StepReductions reductions) {
@@ -36,7 +43,8 @@ __global__ void correct_kernel(ParticleView p, const double* d_dt, GridGeometry 
 void launch_correct(const StageArgs& a, const double* d_dt, const GridGeometry& grid,
                     const Vec4* d_ref, const StepReductions& reductions) {
   // Enough blocks to fill the GPU, few enough that the per-block atomics stay cheap.
-  const int blocks = max(1, min(8 * 132, (a.p.n + kBlock - 1) / kBlock));
+  static const int sms = multiprocessor_count();
+  const int blocks = max(1, min(8 * sms, (a.p.n + kBlock - 1) / kBlock));
   correct_kernel<<<blocks, kBlock, 0, a.stream>>>(a.p, d_dt, grid, d_ref, reductions);
   MPS_CUDA_LAUNCHED("correct");
 }

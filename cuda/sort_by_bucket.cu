@@ -73,17 +73,13 @@ void BucketSorter::sort(const ParticleView& p, const GridGeometry& g, cudaStream
   MPS_CUDA_LAUNCHED("bucket ranges");
 }
 
-void gather_by_order(const int* order, int n, SortedFields from, SortedFields to,
-                     cudaStream_t stream) {
+void gather_by_order(const int* order, int n, DeviceFieldPtrs from, DeviceFieldPtrs to,
+                     Vec4* to_pos4, cudaStream_t stream) {
   launch_per_particle(n, stream, "gather by bucket", [=] __device__(int i) {
     const int old = order[i];
-    to.pos[i] = from.pos[old];
-    to.vel[i] = from.vel[old];
-    to.pressure[i] = from.pressure[old];
-    to.type[i] = from.type[old];
-    to.id[i] = from.id[old];
-    const Vec3 r = from.pos[old];
-    to.pos4[i] = {r.x, r.y, r.z, real(from.type[old])};
+    for_each_field([&](const char*, auto* dst, const auto* src) { dst[i] = src[old]; }, to, from);
+    const Vec3 r = from.position[old];
+    to_pos4[i] = {r.x, r.y, r.z, real(from.type[old])};
   });
 }
 

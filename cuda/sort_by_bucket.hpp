@@ -5,6 +5,7 @@
 #include <cuda_runtime.h>
 
 #include "device_buffer.hpp"
+#include "device_particles.hpp"
 #include "mps/bucket_grid.hpp"
 #include "mps/particle_view.hpp"
 
@@ -29,20 +30,11 @@ class BucketSorter {
   std::size_t temp_bytes_ = 0;
 };
 
-// The particle fields that move with the sort (the number density is recomputed before
-// it is read; the pressure moves so that a neighbour pass may run on any given state).
-struct SortedFields {
-  Vec3* pos;
-  Vec3* vel;
-  real* pressure;
-  std::int8_t* type;
-  std::int64_t* id;
-  Vec4* pos4;  // written from pos and type
-};
 // Fills the packed position + type records from pos and type (after uploads).
 void pack_points(const ParticleView& p, cudaStream_t stream);
 
-void gather_by_order(const int* order, int n, SortedFields from, SortedFields to,
-                     cudaStream_t stream);
+// Every field moves with the sort: to[k] = from[order[k]], and to_pos4 from the result.
+void gather_by_order(const int* order, int n, DeviceFieldPtrs from, DeviceFieldPtrs to,
+                     Vec4* to_pos4, cudaStream_t stream);
 
 }  // namespace mps::cuda

@@ -21,6 +21,7 @@
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/gpu_bench.hpp"
+#include "mps/bucket_grid.hpp"
 #include "mps/solver.hpp"
 
 namespace {

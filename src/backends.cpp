@@ -1,8 +1,10 @@
+// Backend choice: make_solver() over the CPU and (when built) CUDA backends.
 #include <stdexcept>
 
 #include "mps/cuda_backend.hpp"
 #include "mps/gpu_bench.hpp"
 #include "mps/solver.hpp"
+#include "solver/step_backend.hpp"
 
 namespace mps {
 
@@ -13,7 +15,8 @@ int cuda_device_count() {
 std::string cuda_device_description() {
   return "";
 }
-std::unique_ptr<Solver> make_cuda_solver(const Case&, const SolverOptions&) {
+std::unique_ptr<StepBackend> make_cuda_backend(const StepContext&, ParticleSet,
+                                               const SolverOptions&) {
   throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");
 }
 namespace bench {
@@ -32,11 +35,15 @@ long gpu_sort_count(Solver&) {
 }  // namespace bench
 #endif
 
+std::unique_ptr<Solver> make_solver(Backend backend, const PhysicsParams& params,
+                                    ParticleSet particles, const SolverOptions& options,
+                                    const SolverStart& start) {
+  const BackendFactory factory = backend == Backend::kCuda ? make_cuda_backend : make_cpu_backend;
+  return std::make_unique<Solver>(factory, params, std::move(particles), options, start);
+}
+
 std::unique_ptr<Solver> make_solver(Backend backend, const Case& c, const SolverOptions& options) {
-  if (backend == Backend::kCuda) return make_cuda_solver(c, options);
-  if (!options.engine.empty() && options.engine != "opt1" && options.engine != "simd")
-    throw std::runtime_error("unknown CPU engine '" + options.engine + "' (opt1, simd)");
-  return std::make_unique<Solver>(c, options);
+  return make_solver(backend, c.physics, c.particles, options, {});
 }
 
 }  // namespace mps

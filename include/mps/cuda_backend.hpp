@@ -1,10 +1,8 @@
-// Entry points of the CUDA backend, free of CUDA types (cuNSearch style).
+// What the rest of the program asks of the CUDA build, free of CUDA types (cuNSearch
+// style). Solvers on the GPU come from make_solver(Backend::kCuda, ...).
 #pragma once
 
-#include <memory>
 #include <string>
-
-#include "mps/solver.hpp"
 
 namespace mps {
 
@@ -12,7 +10,5 @@ namespace mps {
 int cuda_device_count();
 // "NVIDIA H100 80GB HBM3, 132 SMs, 79.1 GiB" for the current device, "" when none.
 std::string cuda_device_description();
-// Throws std::runtime_error when no GPU or not enough GPU memory is found.
-std::unique_ptr<Solver> make_cuda_solver(const Case& c, const SolverOptions& options);
 
 }  // namespace mps

@@ -13,6 +13,7 @@
 #include <cmath>
 
 #include "mps/particle_view.hpp"
+#include "mps/stage_constants.hpp"
 #include "mps/real.hpp"
 
 namespace mps {
@@ -74,18 +75,6 @@ struct TextbookWeights {
   MPS_HD static T laplacian(T r, T re) {
     return density(r, re);
   }
-};
-
-// Constants every stage needs, computed once per run.
-struct StageConstants {
-  int dim = 3;
-  real re_density = 0, re_gradient = 0, re_laplacian = 0;  // absolute [m]
-  real n0_density = 0, n0_gradient = 0, n0_laplacian = 0;
-  real lambda0 = 0;  // [m^2]
-  real rho = 1000, nu = 0, c = 0;
-  Vec3 gravity;
-  bool clip_negative_pressure = true;
-  real restitution = 0.2f, collision_distance = 0;  // absolute [m]
 };
 
 // A particle's position and type: on the GPU from the packed record (one 16-byte load),

@@ -33,9 +33,13 @@ struct ParticleFields {
 };
 
 // Calls fn(name, set.field...) for every field, in the list's order, zipping the same
-// field of several sets (host and device, source and destination).
+// field of several sets (host and device, source and destination). Host and device
+// code (the GPU sort gathers every field through it).
+#ifdef __CUDACC__
+#pragma nv_exec_check_disable
+#endif
 template <class Fn, class... Sets>
-void for_each_field(Fn&& fn, Sets&... sets) {
+MPS_HD void for_each_field(Fn&& fn, Sets&... sets) {
 #define MPS_VISIT_FIELD(T, name) fn(#name, sets.name...);
   MPS_PARTICLE_FIELDS(MPS_VISIT_FIELD)
 #undef MPS_VISIT_FIELD

@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "mps/bucket_grid.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/io.hpp"
@@ -478,10 +479,11 @@ int run_case(const RunOptions& opt) {
   const Backend backend = resolve_backend(opt.backend);
   try {
     in = load_inputs(opt);
-    solver = make_solver(backend, in.c, opt.solver);
     if (in.restart)
-      solver->load_state(in.particles, in.state.time, in.state.step,
-                         restart_dt(in.c.physics, in.state.dt));
+      solver = make_solver(backend, in.c.physics, std::move(in.particles), opt.solver,
+                           {in.state.time, in.state.step, restart_dt(in.c.physics, in.state.dt)});
+    else
+      solver = make_solver(backend, in.c, opt.solver);
   } catch (const std::exception& e) {
     return fail(e.what());
   }

@@ -21,7 +21,7 @@ std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, cons
                                                  std::int64_t(c.particles.size()));
   double dt = s.dt();
   MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MIN, comm);
-  if (dt != s.dt()) s.load_state(ParticleSet(s.host_particles()), 0, 0, dt);
+  s.set_dt(dt);
   s.set_hooks(exchange.get());
   return exchange;
 }

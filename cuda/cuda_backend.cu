@@ -1,0 +1,303 @@
+#include "cuda_backend.hpp"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+#include "mps/cuda_backend.hpp"
+
+namespace mps {
+
+int cuda_device_count() {
+  int n = 0;
+  if (cudaGetDeviceCount(&n) != cudaSuccess) {
+    cudaGetLastError();  // clear the sticky "no device" error
+    return 0;
+  }
+  return n;
+}
+
+std::string cuda_device_description() {
+  if (cuda_device_count() == 0) return "";
+  int dev = 0;
+  cudaDeviceProp prop{};
+  MPS_CUDA_CHECK(cudaGetDevice(&dev));
+  MPS_CUDA_CHECK(cudaGetDeviceProperties(&prop, dev));
+  std::ostringstream s;
+  s << prop.name << ", " << prop.multiProcessorCount << " SMs, "
+    << double(prop.totalGlobalMem) / (1 << 30) << " GiB, compute capability " << prop.major << "."
+    << prop.minor;
+  return s.str();
+}
+
+namespace {
+
+// Under mpirun each rank takes the GPU of its node-local rank (round robin, so several
+// ranks share a GPU when there are fewer GPUs than ranks).
+void select_device_for_rank() {
+  const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_RANK");
+  const int devices = cuda_device_count();
+  if (local == nullptr || devices == 0) return;
+  MPS_CUDA_CHECK(cudaSetDevice(std::atoi(local) % devices));
+}
+
+}  // namespace
+
+std::unique_ptr<StepBackend> make_cuda_backend(const StepContext& context, ParticleSet particles,
+                                               const SolverOptions& options) {
+  if (cuda_device_count() == 0)
+    throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
+  select_device_for_rank();
+  return std::make_unique<cuda::CudaBackend>(context, std::move(particles), options);
+}
+
+namespace cuda {
+namespace {
+
+// Two copies of every field (the sort's ping-pong), the packed records, accel and the
+// minimum pressure, plus the search's share.
+std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, std::size_t search_bytes) {
+  const std::size_t per_particle = 2 * (kParticleRecordBytes + sizeof(Vec4)) + sizeof(Vec3) +
+                                   sizeof(real) + search_bytes;
+  return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
+}
+
+}  // namespace
+
+EngineConfig engine_config(const SolverOptions& o) {
+  const EngineEntry& e = find_engine(Backend::kCuda, o.engine);
+  EngineConfig cfg;
+  cfg.engine = e.engine;
+  cfg.block_size = o.block_size > 0 ? o.block_size : e.default_block;
+  cfg.list_batch = e.list_batch;
+  cfg.list_compact = e.list_compact;
+  if (cfg.block_size < 1 || cfg.block_size > 1024)
+    throw std::runtime_error("--block-size must be between 1 and 1024");
+  if (cfg.engine == Engine::kWarp && cfg.block_size % 32 != 0)
+    throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
+  return cfg;
+}
+
+CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
+                         const SolverOptions& options)
+    : k_(context.k),
+      grid_(context.grid),
+      scheme_(context.params.scheme),
+      cfg_(engine_config(options)),
+      use_graphs_(options.cuda_graphs),
+      host_(std::move(particles)),
+      search_(context.grid, context.params.bucket_skin, nullptr) {
+  std::size_t free_bytes = 0, total_bytes = 0;
+  MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total_bytes));
+  const std::size_t need = device_bytes_needed(host_.size(), grid_.num_buckets(),
+                                               search_.bytes_per_particle(uses_list()));
+  if (need > free_bytes) {
+    std::ostringstream s;
+    s << "not enough GPU memory for " << host_.size() << " particles: need "
+      << double(need) / (1 << 30) << " GiB, " << double(free_bytes) / (1 << 30) << " GiB free";
+    throw std::runtime_error(s.str());
+  }
+  MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+  MPS_CUDA_CHECK(cudaMallocHost(&h_dt_, sizeof(double)));
+  MPS_CUDA_CHECK(cudaHostAlloc(&h_reductions_, 3 * sizeof(unsigned int), cudaHostAllocMapped));
+  std::memset(h_reductions_, 0, 3 * sizeof(unsigned int));
+  MPS_CUDA_CHECK(
+      cudaHostGetDevicePointer(reinterpret_cast<void**>(&d_reductions_out_), h_reductions_, 0));
+  dt_d_.resize(1);
+  reductions_d_.resize(4);
+  MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
+  upload_state();
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
+CudaBackend::~CudaBackend() {
+  cudaStreamSynchronize(stream_);
+  cudaFreeHost(h_dt_);
+  cudaFreeHost(h_reductions_);
+  cudaStreamDestroy(stream_);
+}
+
+std::string CudaBackend::name() const {
+  const char* engine = "?";
+  for (const EngineEntry& e : kEngines)
+    if (e.backend == Backend::kCuda && e.engine == cfg_.engine) {
+      engine = e.name;
+      break;
+    }
+  std::ostringstream s;
+  s << "cuda (" << cuda_device_description() << "; engine " << engine << ", block "
+    << cfg_.block_size << ")";
+  return s.str();
+}
+
+void CudaBackend::set_options(const SolverOptions& options) {
+  set_engine(engine_config(options));
+  use_graphs_ = options.cuda_graphs;
+}
+
+void CudaBackend::set_engine(const EngineConfig& cfg) {
+  cfg_ = cfg;
+  search_.engine_changed(cfg_);
+}
+
+// The host state into the current device arrays; the search sorts before the next step.
+void CudaBackend::upload_state() {
+  const std::size_t n = host_.size();
+  for (DeviceParticles& a : arrays_) a.resize(n);
+  current_ = 0;
+  accel_d_.resize(n);
+  min_pressure_d_.resize(n);
+  host_accel_.assign(n, Vec3{});
+  host_min_pressure_.assign(n, real(0));
+  search_.resize(int(n));
+  arrays_[0].upload(host_, stream_);
+  pack_points(device_view(), stream_);
+}
+
+void CudaBackend::push_host(bool resized) {
+  if (resized) {
+    upload_state();
+  } else {
+    arrays_[current_].upload(host_, stream_);
+    pack_points(device_view(), stream_);
+    search_.request_rebuild();  // the host may have changed the order
+  }
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
+ParticleView CudaBackend::device_view() {
+  DeviceParticles& a = arrays_[current_];
+  ParticleView v;
+  v.pos = a.position.get();
+  v.vel = a.velocity.get();
+  v.type = a.type.get();
+  v.pos4 = a.pos4.get();
+  v.accel = accel_d_.get();
+  v.pressure = a.pressure.get();
+  v.number_density = a.number_density.get();
+  v.min_pressure = min_pressure_d_.get();
+  v.n = n();
+  return v;
+}
+
+StageArgs CudaBackend::args() {
+  ensure_list();
+  StageArgs a;
+  a.p = device_view();
+  a.k = k_;
+  a.g = search_.buckets(n());
+  a.cfg = cfg_;
+  a.scheme = scheme_;
+  a.stream = stream_;
+  return a;
+}
+
+void CudaBackend::upload_dt(double dt) {
+  *h_dt_ = dt;  // the previous copy finished: max_fluid_speed() synchronised the stream
+  dt_d_.upload(h_dt_, 1, stream_);
+}
+
+void CudaBackend::sort_by_bucket() {
+  if (search_.update(arrays_[current_], arrays_[1 - current_], n(), cfg_, stream_))
+    current_ = 1 - current_;
+  ensure_list();
+}
+
+void CudaBackend::viscosity_and_predict(double dt) {
+  upload_dt(dt);
+  const StageArgs a = args();
+  launch_viscosity(a);
+  launch_predict(a, dt_d_.get());
+}
+
+void CudaBackend::collision(double) {
+  const StageArgs a = args();
+  launch_collision(a);
+  launch_apply_collision(a, dt_d_.get());
+}
+
+void CudaBackend::density_and_pressure() {
+  launch_number_density(args());
+}
+
+void CudaBackend::min_pressure() {
+  launch_min_pressure(args());
+}
+
+void CudaBackend::gradient_and_correct(double) {
+  const StageArgs a = args();
+  launch_pressure_gradient(a);
+  launch_correct(a, dt_d_.get(), grid_.geometry(), search_.reference_positions(),
+                 {reductions_d_.get(), d_reductions_out_});
+}
+
+// The correction kernel has reduced the step's maxima into h_reductions_.
+real CudaBackend::max_fluid_speed() {
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  active_ = long(host_.size()) - long(h_reductions_[2]);
+  float max2[2] = {};
+  static_assert(sizeof(float) == sizeof(unsigned int));
+  std::memcpy(max2, h_reductions_, sizeof max2);
+  max_displacement_ = std::sqrt(double(max2[1]));
+  return real(std::sqrt(double(max2[0])));
+}
+
+void CudaBackend::plan_next_step(double dt, real max_speed) {
+  search_.plan(max_displacement_, double(max_speed), dt);
+}
+
+// The MPI hooks run host code between stages, so with hooks the stages launch one by one.
+void CudaBackend::run_stages(const std::function<void()>& stages, double dt, bool replayable) {
+  if (!use_graphs_ || !replayable) return stages();
+  ensure_list();  // builds synchronise, which a capture may not
+  const StageGraph::Key key{arrays_[current_].position.get(),
+                            search_.list().entries(),
+                            n(),
+                            cfg_.block_size,
+                            cfg_.list_batch,
+                            int(cfg_.engine)};
+  *h_dt_ = dt;  // the graph's first node copies it to the device
+  graphs_[current_].launch(key, stream_, timer_, stages);
+}
+
+void CudaBackend::neighbour_pass(Stage stage) {
+  const StageArgs a = args();
+  switch (stage) {
+    case kViscosity:
+      return launch_viscosity(a);
+    case kCollision:
+      return launch_collision(a);
+    case kDensity:
+      return launch_number_density(a);
+    case kMinPressure:
+      return launch_min_pressure(a);
+    case kGradient:
+      return launch_pressure_gradient(a);
+    default:
+      throw std::invalid_argument("neighbour_pass: not a neighbour stage");
+  }
+}
+
+const ParticleSet& CudaBackend::host_particles() {
+  timer_.collect();
+  arrays_[current_].download(host_, stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return host_;
+}
+
+const std::vector<Vec3>& CudaBackend::host_accel() {
+  accel_d_.download(host_accel_.data(), host_accel_.size(), stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return host_accel_;
+}
+
+const std::vector<real>& CudaBackend::host_min_pressure() {
+  min_pressure_d_.download(host_min_pressure_.data(), host_min_pressure_.size(), stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return host_min_pressure_;
+}
+
+}  // namespace cuda
+}  // namespace mps

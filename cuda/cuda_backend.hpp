@@ -1,0 +1,97 @@
+// The CUDA backend: every stage on the GPU, particle data resident in device memory;
+// the host sees it only for output, diagnostics and checkpoints. Its parts: the device
+// particles (device_particles.hpp), the neighbour search (neighbour_search.hpp), the
+// stage graphs and timers (stage_graph.hpp) and one launcher per stage (stages.hpp).
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include "device_particles.hpp"
+#include "neighbour_search.hpp"
+#include "solver/step_backend.hpp"
+#include "stage_graph.hpp"
+#include "stages.hpp"
+
+namespace mps::cuda {
+
+// The engine table's entry for the options, with their block size.
+EngineConfig engine_config(const SolverOptions& options);
+
+class CudaBackend final : public StepBackend {
+ public:
+  CudaBackend(const StepContext& context, ParticleSet particles, const SolverOptions& options);
+  ~CudaBackend() override;
+
+  std::string name() const override;
+  void set_options(const SolverOptions& options) override;
+
+  void sort_by_bucket() override;
+  void request_rebuild() override { search_.request_rebuild(); }
+  void viscosity_and_predict(double dt) override;
+  void collision(double dt) override;
+  void density_and_pressure() override;
+  void min_pressure() override;
+  void gradient_and_correct(double dt) override;
+  real max_fluid_speed() override;
+  void plan_next_step(double dt, real max_speed) override;
+  long active_count() const override { return active_; }
+
+  void run_stages(const std::function<void()>& stages, double dt, bool replayable) override;
+  void stage_begin(Stage s) override { timer_.begin(s, stream_); }
+  void stage_end(Stage s) override { timer_.end(s, stream_); }
+  const std::array<double, kNumStages>& stage_seconds() override { return timer_.seconds(); }
+  void reset_stage_seconds() override { timer_.reset(); }
+
+  void neighbour_pass(Stage stage) override;
+  const std::vector<Vec3>& host_accel() override;
+  const std::vector<real>& host_min_pressure() override;
+
+  const ParticleSet& host_particles() override;
+  ParticleSet& local_particles() override { return host_; }
+  void pull_host() override { host_particles(); }
+  void push_host(bool resized) override;
+
+  // For benchmarks: the stream every stage runs on, the engine in use, the list for
+  // the current order, and the sorts (with list builds) since construction.
+  cudaStream_t stream() const { return stream_; }
+  void set_engine(const EngineConfig& cfg);
+  const EngineConfig& engine() const { return cfg_; }
+  void ensure_list() { search_.ensure_list(device_view(), cfg_, stream_); }
+  long sort_count() const { return search_.sort_count(); }
+
+ private:
+  void upload_state();
+  void upload_dt(double dt);
+  StageArgs args();
+  ParticleView device_view();
+  int n() const { return int(host_.size()); }
+  bool uses_list() const { return cfg_.engine == Engine::kList; }
+
+  const StageConstants& k_;
+  const BucketGrid& grid_;
+  Scheme scheme_;
+  cudaStream_t stream_ = nullptr;
+  EngineConfig cfg_;
+  bool use_graphs_ = true;
+  ParticleSet host_;  // staging for downloads and the decomposition's hooks
+  std::vector<Vec3> host_accel_;
+  std::vector<real> host_min_pressure_;
+  DeviceParticles arrays_[2];  // ping-pong: the sort gathers from one into the other
+  int current_ = 0;
+  DeviceBuffer<Vec3> accel_d_;
+  DeviceBuffer<real> min_pressure_d_;
+  DeviceBuffer<double> dt_d_;
+  DeviceBuffer<unsigned int> reductions_d_;
+  NeighbourSearch search_;
+  // Pinned host dt, copied to the device by the step's first node.
+  double* h_dt_ = nullptr;
+  // Mapped: speed^2 bits, displacement^2 bits, inactive count (step_reductions.cuh).
+  unsigned int* h_reductions_ = nullptr;
+  unsigned int* d_reductions_out_ = nullptr;  // the same memory, as the device sees it
+  double max_displacement_ = 0;
+  long active_ = 0;
+  StageTimer timer_;
+  StageGraph graphs_[2];  // one per ping-pong side
+};
+
+}  // namespace mps::cuda

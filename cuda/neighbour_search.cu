@@ -1,0 +1,77 @@
+#include "neighbour_search.hpp"
+
+#include <vector>
+
+namespace mps::cuda {
+
+NeighbourSearch::NeighbourSearch(const BucketGrid& grid, double skin_fraction, cudaStream_t stream)
+    : grid_(grid), skin_(real(grid.side() * skin_fraction / (1 + skin_fraction))) {
+  std::vector<int> table(27 * std::size_t(grid.num_buckets()));
+  for (int b = 0; b < grid.num_buckets(); ++b)
+    for (int k = 0; k < 27; ++k) table[27 * std::size_t(b) + k] = grid.buckets()[b].neighbour[k];
+  neighbours_.resize(table.size());
+  neighbours_.upload(table.data(), table.size(), stream);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream));  // table is a local
+}
+
+void NeighbourSearch::resize(int n) {
+  sorter_ = std::make_unique<BucketSorter>(n, grid_.num_buckets());
+  sorted_pos_.resize(std::size_t(n));
+  rebuild_ = true;
+  listed_ = false;
+}
+
+bool NeighbourSearch::update(DeviceParticles& from, DeviceParticles& to, int n,
+                             const EngineConfig& cfg, cudaStream_t stream) {
+  const bool uses_list = cfg.engine == Engine::kList;
+  if (uses_list && !rebuild_) return false;
+  ParticleView keys;  // what the keys are computed from (inactive particles are marked)
+  keys.pos = from.position.get();
+  keys.type = from.type.get();
+  keys.n = n;
+  sorter_->sort(keys, grid_.geometry(), stream);
+  gather_by_order(sorter_->order(), n, from.pointers(), to.pointers(), to.pos4.get(), stream);
+  listed_ = uses_list;
+  if (listed_)
+    MPS_CUDA_CHECK(cudaMemcpyAsync(sorted_pos_.get(), to.pos4.get(), std::size_t(n) * sizeof(Vec4),
+                                   cudaMemcpyDeviceToDevice, stream));
+  rebuild_ = false;
+  list_stale_ = true;
+  ++sort_count_;
+  return true;
+}
+
+void NeighbourSearch::ensure_list(const ParticleView& p, const EngineConfig& cfg,
+                                  cudaStream_t stream) {
+  if (cfg.engine != Engine::kList || (!list_stale_ && list_.asked_compact() == cfg.list_compact))
+    return;
+  list_.build(p, buckets(p.n), real(grid_.side()), cfg.list_compact, stream);
+  list_stale_ = false;
+}
+
+// Two particles approach by at most twice the largest displacement, and the next step
+// moves each by about dt * speed (doubled for the step's acceleration): sort again
+// before a pair within re could be missing from the lists.
+void NeighbourSearch::plan(double max_displacement, double max_speed, double dt) {
+  const double reach = max_displacement + 2 * dt * max_speed;
+  if (2 * reach >= skin_) rebuild_ = true;
+}
+
+void NeighbourSearch::engine_changed(const EngineConfig& cfg) {
+  if (cfg.engine == Engine::kList && !listed_) rebuild_ = true;
+}
+
+DeviceBuckets NeighbourSearch::buckets(int n) const {
+  return {sorter_->first(), sorter_->count(),    neighbours_.get(), sorter_->sorted_keys(),
+          n,                grid_.num_buckets(), grid_.stencil(),   list_.view()};
+}
+
+// The sort's keys, indices and temporary storage; with the list, the positions of the
+// last sort, a count and a first list of 32-bit entries.
+std::size_t NeighbourSearch::bytes_per_particle(bool uses_list) const {
+  std::size_t bytes = 4 * sizeof(int) + 16;
+  if (uses_list) bytes += sizeof(Vec4) + (NeighbourList::kInitialCapacity + 1) * sizeof(int);
+  return bytes;
+}
+
+}  // namespace mps::cuda

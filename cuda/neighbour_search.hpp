@@ -1,0 +1,56 @@
+// The GPU neighbour search as one component: the sort by bucket, the Verlet list and
+// the decision when to rebuild them. The list engine keeps the order and the list
+// while no two particles can have closed the skin since the last sort; every other
+// engine sorts each step.
+#pragma once
+
+#include <cuda_runtime.h>
+
+#include <memory>
+
+#include "device_particles.hpp"
+#include "mps/bucket_grid.hpp"
+#include "neighbour_engines.cuh"
+#include "neighbour_list.hpp"
+#include "sort_by_bucket.hpp"
+
+namespace mps::cuda {
+
+class NeighbourSearch {
+ public:
+  NeighbourSearch(const BucketGrid& grid, double skin_fraction, cudaStream_t stream);
+  // Sizes the sort for n particles; the next update() sorts (new or reloaded state).
+  void resize(int n);
+
+  // Re-orders `from` by bucket into `to` and rebuilds what the engine reads, when due;
+  // true when it did (`to` is then the current state).
+  bool update(DeviceParticles& from, DeviceParticles& to, int n, const EngineConfig& cfg,
+              cudaStream_t stream);
+  // The list of the current order for the engine (built if stale or of another form).
+  void ensure_list(const ParticleView& p, const EngineConfig& cfg, cudaStream_t stream);
+  // After a step: the largest displacement since the sort, the largest speed and the
+  // coming dt decide whether the next update() sorts.
+  void plan(double max_displacement, double max_speed, double dt);
+  void request_rebuild() { rebuild_ = true; }
+  // A switch to the list engine needs the positions of a sort it made.
+  void engine_changed(const EngineConfig& cfg);
+
+  DeviceBuckets buckets(int n) const;
+  // Positions at the last sort (the displacement reduction), nullptr unless listed.
+  const Vec4* reference_positions() const { return listed_ ? sorted_pos_.get() : nullptr; }
+  const NeighbourList& list() const { return list_; }
+  long sort_count() const { return sort_count_; }
+  std::size_t bytes_per_particle(bool uses_list) const;
+
+ private:
+  const BucketGrid& grid_;
+  real skin_;  // [m] the bucket side less the largest radius
+  DeviceBuffer<int> neighbours_;
+  std::unique_ptr<BucketSorter> sorter_;
+  NeighbourList list_;
+  DeviceBuffer<Vec4> sorted_pos_;
+  bool rebuild_ = true, list_stale_ = true, listed_ = false;
+  long sort_count_ = 0;
+};
+
+}  // namespace mps::cuda

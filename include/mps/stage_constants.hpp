@@ -1,0 +1,19 @@
+// Constants every stage needs, computed once per run (Proc 0: src/physics/lattice.cpp).
+#pragma once
+
+#include "mps/real.hpp"
+
+namespace mps {
+
+struct StageConstants {
+  int dim = 3;
+  real re_density = 0, re_gradient = 0, re_laplacian = 0;  // absolute [m]
+  real n0_density = 0, n0_gradient = 0, n0_laplacian = 0;
+  real lambda0 = 0;  // [m^2]
+  real rho = 1000, nu = 0, c = 0;
+  Vec3 gravity;
+  bool clip_negative_pressure = true;
+  real restitution = 0.2f, collision_distance = 0;  // absolute [m]
+};
+
+}  // namespace mps

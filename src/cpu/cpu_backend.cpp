@@ -1,0 +1,224 @@
+// The CPU backend: OpenMP over target buckets ("1 thread / 1 bucket"), the reference
+// path every other backend is tested against.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "cpu/bucket_loop.hpp"
+#include "cpu/number_density_simd.hpp"
+#include "mps/bucket_grid.hpp"
+#include "mps/particle_update.hpp"
+#include "solver/engine_table.hpp"
+#include "solver/step_backend.hpp"
+
+namespace mps {
+namespace {
+
+// Calls fn with the scheme's weight type, so the pair terms are compiled per scheme.
+template <class Fn>
+void with_weights(Scheme scheme, Fn&& fn) {
+  if (scheme == Scheme::kPFlow)
+    fn(PFlowWeights{});
+  else
+    fn(TextbookWeights{});
+}
+
+#ifdef _OPENMP
+omp_sched_t omp_kind(Schedule s) {
+  switch (s) {
+    case Schedule::kStatic:
+      return omp_sched_static;
+    case Schedule::kGuided:
+      return omp_sched_guided;
+    case Schedule::kDynamic:
+      break;
+  }
+  return omp_sched_dynamic;
+}
+#endif
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+class CpuBackend final : public StepBackend {
+ public:
+  CpuBackend(const StepContext& context, ParticleSet particles, const SolverOptions& options)
+      : params_(context.params), k_(context.k), grid_(context.grid), particles_(std::move(particles)) {
+    set_options(options);
+    resize_scratch();
+  }
+
+  std::string name() const override {
+    std::ostringstream s;
+    s << "cpu (";
+#ifdef _OPENMP
+    static const char* names[] = {"static", "dynamic", "guided"};
+    s << omp_get_max_threads() << " OpenMP threads, schedule " << names[int(options_.schedule)]
+      << "," << std::max(1, options_.chunk);
+#else
+    s << "1 thread, no OpenMP";
+#endif
+    s << "; engine " << engine_->name << ")";
+    return s.str();
+  }
+
+  void set_options(const SolverOptions& options) override {
+    engine_ = &find_engine(Backend::kCpu, options.engine);
+    options_ = options;
+#ifdef _OPENMP
+    if (options_.threads > 0) omp_set_num_threads(options_.threads);
+    omp_set_schedule(omp_kind(options_.schedule), std::max(1, options_.chunk));
+#endif
+  }
+
+  void sort_by_bucket() override;
+  void request_rebuild() override {}  // sorts every step anyway
+
+  void viscosity_and_predict(double dt) override {
+    neighbour_pass(kViscosity);
+    const ParticleView p = view();
+    for_each_particle(p.n, [&](int i) { predict(p, i, k_.gravity, real(dt)); });
+  }
+  void collision(double dt) override {
+    neighbour_pass(kCollision);
+    const ParticleView p = view();
+    for_each_particle(p.n, [&](int i) { apply_collision(p, i, real(dt)); });
+  }
+  void density_and_pressure() override { neighbour_pass(kDensity); }
+  void min_pressure() override { neighbour_pass(kMinPressure); }
+  void gradient_and_correct(double dt) override {
+    neighbour_pass(kGradient);
+    const ParticleView p = view();
+    const GridGeometry& g = grid_.geometry();
+    for_each_particle(p.n, [&](int i) { correct(p, i, real(dt), g); });
+  }
+  real max_fluid_speed() override {
+    const ParticleView p = view();
+    real max2 = 0;
+#pragma omp parallel for reduction(max : max2) schedule(static)
+    for (int i = 0; i < p.n; ++i) max2 = std::max(max2, fluid_speed2(p, i));
+    // fluid_speed2 maps non-finite states to +inf, which the reduction keeps
+    return std::sqrt(max2);
+  }
+  long active_count() const override { return active_; }
+
+  void stage_begin(Stage) override { stage_t0_ = wall_seconds(); }
+  void stage_end(Stage s) override { stage_seconds_[s] += wall_seconds() - stage_t0_; }
+  const std::array<double, kNumStages>& stage_seconds() override { return stage_seconds_; }
+  void reset_stage_seconds() override { stage_seconds_.fill(0); }
+
+  void neighbour_pass(Stage stage) override;
+  const std::vector<Vec3>& host_accel() override { return accel_; }
+  const std::vector<real>& host_min_pressure() override { return min_pressure_; }
+
+  const ParticleSet& host_particles() override { return particles_; }
+  ParticleSet& local_particles() override { return particles_; }
+  void pull_host() override {}
+  void push_host(bool resized) override {
+    if (resized) resize_scratch();
+  }
+
+ private:
+  void resize_scratch() {
+    accel_.assign(particles_.size(), Vec3{});
+    min_pressure_.assign(particles_.size(), real(0));
+  }
+  ParticleView view() {
+    ParticleView v;
+    v.pos = particles_.position.data();
+    v.vel = particles_.velocity.data();
+    v.accel = accel_.data();
+    v.pressure = particles_.pressure.data();
+    v.number_density = particles_.number_density.data();
+    v.min_pressure = min_pressure_.data();
+    v.type = particles_.type.data();
+    v.n = static_cast<int>(particles_.size());
+    return v;
+  }
+
+  const PhysicsParams& params_;
+  const StageConstants& k_;
+  BucketGrid& grid_;
+  SolverOptions options_;
+  const EngineEntry* engine_ = nullptr;
+  ParticleSet particles_;
+  std::vector<Vec3> accel_;
+  std::vector<real> min_pressure_;
+  std::vector<int> sort_keys_, order_;
+  SoaPositions soa_;  // scratch of the SIMD density pass
+  long active_ = 0;
+  double stage_t0_ = 0;
+  std::array<double, kNumStages> stage_seconds_{};
+};
+
+// Counting sort by bucket: each bucket's particles become contiguous, in their previous
+// relative order (stable), inactive particles last.
+void CpuBackend::sort_by_bucket() {
+  const int n = static_cast<int>(particles_.size());
+  const GridGeometry& g = grid_.geometry();
+  const int nb = grid_.num_buckets();
+  sort_keys_.resize(n);
+  for_each_particle(n, [&](int i) {
+    int b = is_active(particles_.type[i]) ? bucket_of(particles_.position[i], g) : -1;
+    if (b < 0) particles_.type[i] = kInactive;
+    sort_keys_[i] = b < 0 ? nb : b;
+  });
+  std::vector<Bucket>& buckets = grid_.buckets();
+  std::vector<int> start(nb + 1, 0);
+  for (int key : sort_keys_) ++start[key];
+  int sum = 0;
+  for (int b = 0; b <= nb; ++b) {
+    const int c = start[b];
+    if (b < nb) {
+      buckets[b].first = sum;
+      buckets[b].count = c;
+    }
+    start[b] = sum;
+    sum += c;
+  }
+  active_ = sum - (n - start[nb]);
+  order_.resize(n);
+  for (int i = 0; i < n; ++i) order_[start[sort_keys_[i]]++] = i;
+  particles_.reorder(order_);
+}
+
+void CpuBackend::neighbour_pass(Stage stage) {
+  const ParticleView p = view();
+  const BucketView g = grid_.view();
+  if (stage == kDensity && engine_->engine == Engine::kSimd)
+    return number_density_simd(params_.scheme, p, k_, g, soa_);
+  with_weights(params_.scheme, [&](auto w) {
+    using W = decltype(w);
+    switch (stage) {
+      case kViscosity:
+        return run_bucket_loop(ViscosityTerm<W>{p, k_}, g);
+      case kCollision:
+        return run_bucket_loop(CollisionTerm{p, k_}, g);
+      case kDensity:
+        return run_bucket_loop(NumberDensityTerm<W>{p, k_}, g);
+      case kMinPressure:
+        return run_bucket_loop(MinPressureTerm{p, k_}, g);
+      case kGradient:
+        if (params_.scheme == Scheme::kPFlow) return run_bucket_loop(PFlowGradientTerm{p, k_}, g);
+        return run_bucket_loop(TextbookGradientTerm{p, k_}, g);
+      default:
+        throw std::invalid_argument("neighbour_pass: not a neighbour stage");
+    }
+  });
+}
+
+}  // namespace
+
+std::unique_ptr<StepBackend> make_cpu_backend(const StepContext& context, ParticleSet particles,
+                                              const SolverOptions& options) {
+  return std::make_unique<CpuBackend>(context, std::move(particles), options);
+}
+
+}  // namespace mps

@@ -1,0 +1,23 @@
+#include "solver/engine_table.hpp"
+
+#include <stdexcept>
+
+namespace mps {
+
+const EngineEntry& find_engine(Backend backend, const std::string& name) {
+  for (const EngineEntry& e : kEngines)
+    if (e.backend == backend && (name.empty() ? e.is_default : name == e.name)) return e;
+  throw std::runtime_error("unknown " + std::string(backend == Backend::kCuda ? "CUDA" : "CPU") +
+                           " engine '" + name + "' (" + engine_names(backend) + ")");
+}
+
+std::string engine_names(Backend backend) {
+  std::string names;
+  for (const EngineEntry& e : kEngines) {
+    if (e.backend != backend) continue;
+    names += (names.empty() ? "" : ", ") + std::string(e.name) + (e.is_default ? " (default)" : "");
+  }
+  return names;
+}
+
+}  // namespace mps

@@ -1,0 +1,149 @@
+// The MPS step sequence, written once over the backends (step_backend.hpp).
+#include "mps/solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "mps/bucket_grid.hpp"
+#include "mps/lattice.hpp"
+#include "mps/particle_update.hpp"
+#include "solver/step_backend.hpp"
+
+namespace mps {
+namespace {
+
+// Largest fluid speed of a host state, as the backends reduce it after each step.
+real max_fluid_speed(ParticleSet& p) {
+  ParticleView v;
+  v.pos = p.position.data();
+  v.vel = p.velocity.data();
+  v.type = p.type.data();
+  v.n = static_cast<int>(p.size());
+  real max2 = 0;
+#pragma omp parallel for reduction(max : max2) schedule(static)
+  for (int i = 0; i < v.n; ++i) max2 = std::max(max2, fluid_speed2(v, i));
+  return std::sqrt(max2);
+}
+
+}  // namespace
+
+const char* stage_name(int stage) {
+  static const char* names[kNumStages] = {"sort",         "viscosity", "collision", "density",
+                                          "min_pressure", "gradient",  "max_speed"};
+  return stage >= 0 && stage < kNumStages ? names[stage] : "?";
+}
+
+Solver::Solver(const Case& c, const SolverOptions& options)
+    : Solver(make_cpu_backend, c.physics, c.particles, options) {}
+
+Solver::Solver(BackendFactory make_backend, const PhysicsParams& params, ParticleSet particles,
+               const SolverOptions& options, const SolverStart& start)
+    : params_(params),
+      k_(make_stage_constants(params)),
+      grid_(std::make_unique<BucketGrid>(params)),
+      time_(start.time),
+      step_(start.step),
+      dt_(start.dt) {
+  if (!(dt_ > 0)) dt_ = next_dt(max_fluid_speed(particles));
+  backend_ = make_backend(StepContext{params_, k_, *grid_}, std::move(particles), options);
+}
+
+Solver::~Solver() = default;
+
+template <class Fn>
+void Solver::timed(Stage s, Fn&& fn) {
+  backend_->stage_begin(s);
+  fn();
+  backend_->stage_end(s);
+}
+
+void Solver::hook(StepHooks::Point point) {
+  if (hooks_) hooks_->at(point, *this);
+}
+
+void Solver::step() {
+  hook(StepHooks::kStepBegin);
+  timed(kSort, [&] { backend_->sort_by_bucket(); });
+  backend_->run_stages([&] { run_stages(); }, dt_, hooks_ == nullptr);
+  time_ += dt_;
+  ++step_;
+  real speed = 0;
+  timed(kSpeed, [&] { speed = backend_->max_fluid_speed(); });
+  if (hooks_) speed = real(hooks_->global_max(speed));
+  last_speed_ = speed;
+  dt_ = next_dt(speed);  // Proc 6
+  backend_->plan_next_step(dt_, speed);
+}
+
+// Proc 2 to Proc 5, with the decomposition's exchanges between them.
+void Solver::run_stages() {
+  timed(kViscosity, [&] { backend_->viscosity_and_predict(dt_); });
+  hook(StepHooks::kAfterPredict);
+  const bool textbook = params_.scheme == Scheme::kTextbook;
+  if (textbook) {
+    timed(kCollision, [&] { backend_->collision(dt_); });
+    hook(StepHooks::kAfterCollision);
+  }
+  timed(kDensity, [&] { backend_->density_and_pressure(); });
+  hook(StepHooks::kAfterDensity);
+  if (textbook) timed(kMinPressure, [&] { backend_->min_pressure(); });
+  timed(kGradient, [&] { backend_->gradient_and_correct(dt_); });
+}
+
+void Solver::update_output_fields() {
+  backend_->sort_by_bucket();
+  backend_->density_and_pressure();
+}
+
+double Solver::next_dt(real max_speed) const {
+  if (params_.dt_fixed > 0) return params_.dt_fixed;
+  double dt = std::min(params_.dt_max, params_.acoustic * params_.l0 / params_.sound_speed);
+  if (max_speed > 0) dt = std::min(dt, params_.cfl * params_.l0 / double(max_speed));
+  return dt;
+}
+
+const ParticleSet& Solver::host_particles() {
+  return backend_->host_particles();
+}
+void Solver::sort() {
+  backend_->request_rebuild();
+  backend_->sort_by_bucket();
+}
+void Solver::neighbour_pass(Stage stage) {
+  backend_->neighbour_pass(stage);
+}
+const std::vector<Vec3>& Solver::host_accel() {
+  return backend_->host_accel();
+}
+const std::vector<real>& Solver::host_min_pressure() {
+  return backend_->host_min_pressure();
+}
+void Solver::request_rebuild() {
+  backend_->request_rebuild();
+}
+ParticleSet& Solver::local_particles() {
+  return backend_->local_particles();
+}
+void Solver::pull_host() {
+  backend_->pull_host();
+}
+void Solver::push_host(bool resized) {
+  backend_->push_host(resized);
+}
+long Solver::active_count() const {
+  return backend_->active_count();
+}
+const std::array<double, kNumStages>& Solver::stage_seconds() const {
+  return backend_->stage_seconds();
+}
+void Solver::reset_stage_seconds() {
+  backend_->reset_stage_seconds();
+}
+std::string Solver::backend_name() const {
+  return backend_->name();
+}
+void Solver::set_options(const SolverOptions& options) {
+  backend_->set_options(options);
+}
+
+}  // namespace mps

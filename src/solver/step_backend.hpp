@@ -1,0 +1,81 @@
+// What the step sequence (src/solver/solver.cpp) needs of a backend: the stages of one
+// MPS step under the same names on every backend (Ginkgo style), each backend owning
+// only its own storage. The CPU backend is the reference every other one is tested
+// against.
+#pragma once
+
+#include <array>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "mps/solver.hpp"
+
+namespace mps {
+
+class BucketGrid;
+
+// What every backend shares with its solver: the physics and the bucket grid (whose
+// ranges a backend may fill). They outlive the backend.
+struct StepContext {
+  const PhysicsParams& params;
+  const StageConstants& k;
+  BucketGrid& grid;
+};
+
+class StepBackend {
+ public:
+  virtual ~StepBackend() = default;
+  virtual std::string name() const = 0;
+  virtual void set_options(const SolverOptions& options) = 0;
+
+  // Proc 1, the neighbour search: re-orders by bucket (a backend that keeps its order
+  // and lists over several steps does so only when its rebuild check asks for it).
+  virtual void sort_by_bucket() = 0;
+  // The next sort_by_bucket() sorts and rebuilds whatever the rebuild check says.
+  virtual void request_rebuild() = 0;
+  // Proc 2 to Proc 5 at the step's dt.
+  virtual void viscosity_and_predict(double dt) = 0;
+  virtual void collision(double dt) = 0;
+  virtual void density_and_pressure() = 0;
+  virtual void min_pressure() = 0;
+  virtual void gradient_and_correct(double dt) = 0;
+  // Largest fluid speed after the step (infinite if any state is not finite).
+  virtual real max_fluid_speed() = 0;
+  // After Proc 6: the coming step's dt and the speed it came from (the rebuild check).
+  virtual void plan_next_step(double /*dt*/, real /*max_speed*/) {}
+  virtual long active_count() const = 0;
+
+  // Runs a step's stages after the sort; a backend may record them once and replay
+  // them (CUDA graphs) while `replayable` (no host hooks between the stages).
+  virtual void run_stages(const std::function<void()>& stages, double /*dt*/,
+                          bool /*replayable*/) {
+    stages();
+  }
+  virtual void stage_begin(Stage s) = 0;
+  virtual void stage_end(Stage s) = 0;
+  virtual const std::array<double, kNumStages>& stage_seconds() = 0;
+  virtual void reset_stage_seconds() = 0;
+
+  // One neighbour stage alone (tests and benchmarks), raw result as Solver documents.
+  virtual void neighbour_pass(Stage stage) = 0;
+  virtual const std::vector<Vec3>& host_accel() = 0;
+  virtual const std::vector<real>& host_min_pressure() = 0;
+
+  // The state on the host, current after host_particles() or pull_host(); a hook that
+  // changes local_particles() calls push_host() after.
+  virtual const ParticleSet& host_particles() = 0;
+  virtual ParticleSet& local_particles() = 0;
+  virtual void pull_host() = 0;
+  virtual void push_host(bool resized) = 0;
+};
+
+// The CPU (OpenMP) backend, src/cpu/cpu_backend.cpp.
+std::unique_ptr<StepBackend> make_cpu_backend(const StepContext& context, ParticleSet particles,
+                                              const SolverOptions& options);
+// The CUDA backend, cuda/cuda_backend.cu; throws std::runtime_error without a GPU, with
+// too little GPU memory, or in a build without CUDA (src/backends.cpp).
+std::unique_ptr<StepBackend> make_cuda_backend(const StepContext& context, ParticleSet particles,
+                                               const SolverOptions& options);
+
+}  // namespace mps
