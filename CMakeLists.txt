@@ -136,6 +136,7 @@ if(MPS_HAVE_MPI)
     add_library(mps_mpi STATIC ${MPS_MPI_SOURCES})
     target_include_directories(mps_mpi PUBLIC include PRIVATE src)
     target_compile_options(mps_mpi PRIVATE ${MPS_WARNINGS})
+    # Below the application layer: mps_app (the run driver) links mps_mpi, never back.
     target_link_libraries(mps_mpi PUBLIC mps_backends MPI::MPI_CXX)
     target_compile_definitions(mps_mpi PUBLIC MPS_HAVE_MPI)
   else()

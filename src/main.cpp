@@ -7,7 +7,7 @@
 
 #include "app/runner.hpp"
 #ifdef MPS_HAVE_MPI
-#include "mpi/distributed_run.hpp"
+#include "app/distributed_run.hpp"
 #endif
 
 namespace {
@@ -153,6 +153,7 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
 }  // namespace
 
 // Under mpirun with several ranks the run is decomposed (src/mpi); one rank runs alone.
+// Either way the same run driver runs it, with every option.
 int run(const mps::RunOptions& options, int ranks) {
 #ifdef MPS_HAVE_MPI
   if (ranks > 1) return mps::run_distributed(options);

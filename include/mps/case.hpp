@@ -29,10 +29,14 @@ struct Case {
   double floor_z = 0;        // height of the tank's inner floor face [m] (y in 2D)
 };
 
+// Whether a parsed case generates its particles (a restart takes them from the checkpoint).
+enum class Particles { kGenerate, kNone };
+
 // Reads, validates and generates a case. overrides are "key=value" strings with
 // dotted keys ("fluid.size=[0.1,0.1,0.2]", "physics.sound_speed=15").
 Case load_case(const std::string& path, const std::vector<std::string>& overrides = {});
 Case parse_case(const std::string& text, const std::string& path,
-                const std::vector<std::string>& overrides = {});
+                const std::vector<std::string>& overrides = {},
+                Particles particles = Particles::kGenerate);
 
 }  // namespace mps

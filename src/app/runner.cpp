@@ -18,10 +18,15 @@
 #include <stdexcept>
 #include <thread>
 
+#include "app/world.hpp"
 #include "mps/bucket_grid.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/io.hpp"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace fs = std::filesystem;
 
@@ -91,6 +96,8 @@ void split_overrides(const std::string& stored, std::string& text,
   overrides.insert(overrides.begin(), found.begin(), found.end());
 }
 
+// What a run starts from: the case, and every particle of the run (generated or read
+// from the checkpoint) with the state it is at.
 struct Inputs {
   Case c;
   bool restart = false;
@@ -106,13 +113,14 @@ Inputs load_inputs(const RunOptions& opt) {
   if (opt.end_time > 0) overrides.push_back("time.end=" + exact(opt.end_time));
   if (opt.restart.empty()) {
     in.c = load_case(opt.case_path, overrides);
+    in.particles = std::move(in.c.particles);
     return in;
   }
   in.restart = true;
   read_checkpoint(opt.restart, in.particles, in.state);
   std::string text;
   split_overrides(in.state.case_text, text, overrides);
-  in.c = parse_case(text, in.state.case_path, overrides);
+  in.c = parse_case(text, in.state.case_path, overrides, Particles::kNone);
   return in;
 }
 
@@ -174,17 +182,24 @@ class CheckpointKeeper {
 // A terminal gets one line rewritten twice a second; a pipe or file one line per 10 s.
 class Progress {
  public:
-  Progress(bool quiet, double end_time, long max_steps)
-      : quiet_(quiet), end_(end_time), max_steps_(max_steps), tty_(isatty(2)) {}
+  // quiet: no lines (ranks other than 0 are quiet).
+  Progress(bool quiet, double end_time, long max_steps, bool show_active)
+      : quiet_(quiet),
+        end_(end_time),
+        max_steps_(max_steps),
+        tty_(isatty(2)),
+        show_active_(show_active) {}
   void maybe_print(const Solver& s, bool force) {
     if (quiet_) return;
     const double now = seconds_since(start_);
     if (!force && now - last_ < (tty_ ? 0.5 : 10.0)) return;
     const double rate = double(s.step_count() - last_step_) / std::max(1e-9, now - last_);
     char line[256];
-    std::snprintf(line, sizeof line,
-                  "step %8ld  t %.4f / %.4f s  dt %.3e  %.1f steps/s  %ld active  ETA %.0f s",
-                  s.step_count(), s.time(), end_, s.dt(), rate, s.active_count(), eta(s, rate));
+    // The active count is this rank's: shown on one rank only.
+    const std::string active =
+        show_active_ ? "  " + std::to_string(s.active_count()) + " active" : "";
+    std::snprintf(line, sizeof line, "step %8ld  t %.4f / %.4f s  dt %.3e  %.1f steps/s%s  ETA %.0f s",
+                  s.step_count(), s.time(), end_, s.dt(), rate, active.c_str(), eta(s, rate));
     // On a terminal, \r and "erase to the end of the line" rewrite the line in place.
     std::cerr << (tty_ ? "\r" : "") << line << (tty_ ? "\033[K" : "\n") << std::flush;
     last_ = now;
@@ -205,6 +220,7 @@ class Progress {
   double end_;
   long max_steps_;
   bool tty_;
+  bool show_active_;
   Clock::time_point start_ = Clock::now();
   double last_ = 0;
   long last_step_ = 0;
@@ -218,8 +234,7 @@ double fluid_speed(const ParticleSet& p, std::size_t i) {
 }
 
 // A fault: non-finite state or a speed above the sound speed. Names the fastest particles.
-std::string describe_fault(Solver& s, double max_speed) {
-  const ParticleSet& p = s.host_particles();
+std::string describe_fault(const ParticleSet& p, const Solver& s, double max_speed) {
   std::vector<std::pair<double, std::size_t>> fastest;
   for (std::size_t i = 0; i < p.size(); ++i)
     if (p.type[i] == kFluid) fastest.emplace_back(fluid_speed(p, i), i);
@@ -302,6 +317,14 @@ std::string device_text(Backend backend) {
   return "cpu, " + std::to_string(std::thread::hardware_concurrency()) + " hardware threads";
 }
 
+int omp_threads() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
 std::string options_text(const RunOptions& opt, const fs::path& out) {
   std::ostringstream o;
   o << "output    " << out.string() << "\n";
@@ -323,18 +346,32 @@ void write_log_head(const fs::path& out, bool append, const std::string& text, c
       << c.text << (c.text.empty() || c.text.back() == '\n' ? "" : "\n") << "\n";
 }
 
-void write_log_result(const fs::path& out, Solver& s, long first_step, double wall,
-                      const std::string& outcome, const std::string& exits) {
+// How a run ended, for run.log; stage seconds are the slowest rank's.
+struct RunResult {
+  long steps = 0, now_at = 0;
+  double time = 0, wall = 0, exchange = 0;
+  std::string outcome, exits;
+  std::array<double, kNumStages> stage_seconds{};
+  std::vector<std::string> rebalances;
+};
+
+void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
   std::ofstream log(out / "run.log", std::ios::app);
-  const long steps = s.step_count() - first_step;
-  log << "outcome   " << outcome << "\nsteps     " << steps << " (now at step " << s.step_count()
-      << ")\ntime      " << s.time() << " s\nwall      " << wall << " s, "
-      << double(steps) / std::max(wall, 1e-9) << " steps/s\ndomain    " << exits
-      << "\n\nseconds per stage:\n";
+  log << "outcome   " << r.outcome << "\nsteps     " << r.steps << " (now at step " << r.now_at
+      << ")\ntime      " << r.time << " s\nwall      " << r.wall << " s, "
+      << double(r.steps) / std::max(r.wall, 1e-9) << " steps/s\ndomain    " << r.exits << "\n";
+  if (ranks > 1) {
+    const double steps = double(std::max(1L, r.steps));
+    log << "halo      " << r.exchange / steps * 1e3
+        << " ms/step in the halo exchange (slowest rank), " << r.wall / steps * 1e3
+        << " ms/step in all\n\nrebalances:\n";
+    for (const std::string& line : r.rebalances) log << "  " << line << "\n";
+  }
+  log << "\nseconds per stage" << (ranks > 1 ? " (slowest rank)" : "") << ":\n";
   double total = 0;
-  for (double t : s.stage_seconds()) total += t;
+  for (double t : r.stage_seconds) total += t;
   for (int k = 0; k < kNumStages; ++k) {
-    const double t = s.stage_seconds()[k];
+    const double t = r.stage_seconds[k];
     char line[128];
     std::snprintf(line, sizeof line, "  %-13s %10.3f  %5.1f %%\n", stage_name(k), t,
                   100 * t / std::max(total, 1e-30));
@@ -347,181 +384,279 @@ int fail(const std::string& message) {
   return 2;
 }
 
-// The stepping loop with its output schedule, checkpoints, fault check and signals.
+// The message of what fn throws, "" when it returns.
+template <class Fn>
+std::string attempt(Fn&& fn) {
+  try {
+    fn();
+    return "";
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+}
+
+// Collective: true when no rank has an error; otherwise the lowest failing rank prints
+// its message, so that a bad case reads once however many ranks saw it.
+bool agree(World& w, const std::string& error) {
+  const int first = w.first_failing(!error.empty());
+  if (first < 0) return true;
+  if (w.rank() == first) fail(error);
+  return false;
+}
+
+// The stepping loop with its output schedule, checkpoints, fault check and signals,
+// the same on one rank and on many: every output is gathered to rank 0, which writes.
 class Run {
  public:
-  Run(const RunOptions& opt, const Case& c, Solver& s, const fs::path& out, RunState rs)
+  Run(const RunOptions& opt, const Case& c, Solver& s, Partition& part, World& w,
+      const fs::path& out, RunState rs)
       : opt_(opt),
         c_(c),
         s_(s),
+        part_(part),
+        w_(w),
         out_(out),
         rs_(rs),
-        writer_(out.string(), c.physics.dim, rs.snapshots),
-        checkpoints_(out),
-        progress_(opt.quiet, c.run.end_time, opt.max_steps) {}
+        progress_(opt.quiet || !w.root(), c.run.end_time, opt.max_steps, w.size() == 1) {
+    if (!w_.root()) return;
+    writer_ = std::make_unique<SnapshotWriter>(out.string(), c.physics.dim, rs.snapshots);
+    checkpoints_ = std::make_unique<CheckpointKeeper>(out);
+  }
 
-  // Returns the exit code; outcome() describes how the run ended.
-  int run(bool fresh) {
+  // Returns the exit code; outcome() describes how the run ended. good: the state a
+  // fault falls back to until the first snapshot (the restart's checkpoint).
+  int run(bool fresh, const ParticleSet& good) {
+    int code = 0;
     if (fresh) {
-      snapshot();
+      code = snapshot();
       rs_.next_output = c_.run.output_interval;
+      remember_good(last_output_);
+    } else {
+      remember_good(&good);
     }
-    remember_good();
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     long last_snapshot_step = s_.step_count();
     const double eps = 1e-9 * c_.run.end_time;
-    int code = 0;
     while (code == 0 && s_.time() < c_.run.end_time - eps &&
            (opt_.max_steps < 0 || s_.step_count() < opt_.max_steps)) {
+      const std::string change = part_.between_steps(s_);
+      if (!change.empty()) rebalanced(change);
       s_.step();
       code = check_fault();
       if (code != 0) break;
       if (s_.time() >= rs_.next_output - eps) {
-        snapshot();
+        code = snapshot();
         last_snapshot_step = s_.step_count();
         while (rs_.next_output <= s_.time() + eps) rs_.next_output += c_.run.output_interval;
-        remember_good();
+        remember_good(last_output_);
       }
-      maybe_checkpoint();
-      code = check_signal();
+      if (code == 0) code = checkpoint_and_signals();
       progress_.maybe_print(s_, false);
     }
     progress_.maybe_print(s_, true);
     progress_.finish();
-    if (code == 0 && last_snapshot_step != s_.step_count()) snapshot();
+    if (code == 0 && last_snapshot_step != s_.step_count()) code = snapshot();
     return code;
   }
   const std::string& outcome() const { return outcome_; }
   int snapshots() const { return rs_.snapshots; }
+  const std::vector<std::string>& rebalances() const { return rebalances_; }
 
  private:
-  void snapshot() {
-    s_.update_output_fields();
-    writer_.write(s_.host_particles(), {s_.time(), s_.step_count(), s_.dt()});
-    rs_.snapshots = writer_.count();
+  // Collective: 0, or 2 on every rank when rank 0 could not write the file.
+  int snapshot() {
+    const ParticleSet& all = part_.gather_output(s_);
+    last_output_ = &all;
+    std::string error;
+    if (w_.root())
+      error = attempt([&] { writer_->write(all, {s_.time(), s_.step_count(), s_.dt()}); });
+    if (!agree(w_, error)) {
+      outcome_ = "error: " + error;
+      return 2;
+    }
+    ++rs_.snapshots;
+    return 0;
   }
   // The state of the last snapshot or checkpoint, written as last_good.h5 on a fault.
-  void remember_good() {
-    good_particles_ = s_.host_particles();
+  void remember_good(const ParticleSet* all) {
+    if (!w_.root() || all == nullptr) return;
+    good_particles_ = *all;
     good_state_ = make_checkpoint_state(s_, c_, rs_);
   }
-  void checkpoint() {
-    checkpoints_.write(s_.host_particles(), make_checkpoint_state(s_, c_, rs_));
-    remember_good();
+  // Collective. A checkpoint is a rebuild point: the next step sorts and rebuilds its
+  // lists on every backend, as a restart from this file does, so both continue alike.
+  int checkpoint() {
+    const ParticleSet& all = part_.gather_output(s_);
+    std::string error;
+    if (w_.root())
+      error = attempt([&] { checkpoints_->write(all, make_checkpoint_state(s_, c_, rs_)); });
+    if (!agree(w_, error)) {
+      outcome_ = "error: " + error;
+      return 2;
+    }
+    remember_good(&all);
+    s_.request_rebuild();
     last_checkpoint_ = Clock::now();
     checkpoint_step_ = s_.step_count();
+    return 0;
   }
-  void maybe_checkpoint() {
+  // Checkpoints every N steps (all ranks count alike), every N minutes (rank 0's clock)
+  // and on a signal (any rank's): the ranks agree on the last two in one reduction.
+  int checkpoint_and_signals() {
     const bool by_steps =
         opt_.checkpoint_every_steps > 0 && s_.step_count() % opt_.checkpoint_every_steps == 0;
-    const bool by_clock = opt_.checkpoint_every_minutes > 0 &&
+    const bool by_clock = w_.root() && opt_.checkpoint_every_minutes > 0 &&
                           seconds_since(last_checkpoint_) >= 60 * opt_.checkpoint_every_minutes;
-    if (by_steps || by_clock) checkpoint();
+    std::vector<double> flags = {by_clock ? 1.0 : 0.0, double(g_signal.load())};
+    w_.max(flags);
+    const int sig = int(flags[1]);
+    if (by_steps || flags[0] > 0 || (sig != 0 && checkpoint_step_ != s_.step_count()))
+      if (const int code = checkpoint(); code != 0) return code;
+    if (sig == 0) return 0;
+    outcome_ = "interrupted by signal " + std::to_string(sig) + ", checkpoint written at step " +
+               std::to_string(s_.step_count());
+    if (w_.root()) std::cerr << "\nmpsflow: " << outcome_ << "; continue with --restart\n";
+    return 128 + sig;
   }
+  // The speed is global, so every rank sees a fault at the same step.
   int check_fault() {
     const double speed = s_.last_max_speed();
     if (std::isfinite(speed) && speed <= c_.physics.sound_speed) return 0;
-    const std::string why = describe_fault(s_, speed);
+    const ParticleSet& now = part_.gather_output(s_);
+    const std::string why = describe_fault(now, s_, speed);
+    outcome_ = "fault: " + why;
+    if (!w_.root()) return 3;
     const fs::path path = out_ / "last_good.h5";
     write_checkpoint(path.string(), good_particles_, good_state_);
-    outcome_ = "fault: " + why;
     std::cerr << "\nmpsflow: error: " << why << "\nlast good state (step " << good_state_.step
               << ", t = " << good_state_.time << " s) written to " << path.string()
               << "; continue with: mpsflow run --restart " << path.string() << " --set ...\n";
     return 3;
   }
-  int check_signal() {
-    const int sig = g_signal;
-    if (sig == 0) return 0;
-    if (checkpoint_step_ != s_.step_count()) checkpoint();
-    outcome_ = "interrupted by signal " + std::to_string(sig) + ", checkpoint written at step " +
-               std::to_string(s_.step_count());
-    std::cerr << "\nmpsflow: " << outcome_ << "; continue with --restart\n";
-    return 128 + sig;
+  void rebalanced(const std::string& line) {
+    rebalances_.push_back(line);
+    if (w_.root() && !opt_.quiet) std::cout << "rebalance " << line << "\n" << std::flush;
   }
 
   const RunOptions& opt_;
   const Case& c_;
   Solver& s_;
+  Partition& part_;
+  World& w_;
   fs::path out_;
   RunState rs_;
-  SnapshotWriter writer_;
-  CheckpointKeeper checkpoints_;
+  std::unique_ptr<SnapshotWriter> writer_;        // rank 0
+  std::unique_ptr<CheckpointKeeper> checkpoints_;  // rank 0
   Progress progress_;
   Clock::time_point last_checkpoint_ = Clock::now();
   long checkpoint_step_ = -1;
-  ParticleSet good_particles_;
+  const ParticleSet* last_output_ = nullptr;  // what the last snapshot wrote
+  ParticleSet good_particles_;                // rank 0
   CheckpointState good_state_;
   std::string outcome_ = "finished";
+  std::vector<std::string> rebalances_;
 };
 
 // Refuses to mix two runs in one folder; --overwrite clears the earlier run's files.
-int prepare_output(const RunOptions& opt, const fs::path& out) {
+std::string prepare_output(const RunOptions& opt, const fs::path& out) {
   const bool continues = continues_folder(opt, out);
   try {
     if (!continues && has_run_output(out) && !opt.overwrite)
-      return fail("output folder '" + out.string() +
-                  "' already holds a run; pass --overwrite to replace it, or --out DIR");
+      return "output folder '" + out.string() +
+             "' already holds a run; pass --overwrite to replace it, or --out DIR";
     fs::create_directories(out);
     if (!continues && opt.overwrite) clear_run_output(out);
   } catch (const std::exception& e) {
-    return fail("cannot prepare output folder '" + out.string() + "': " + e.what());
+    return "cannot prepare output folder '" + out.string() + "': " + e.what();
   }
-  return 0;
+  return "";
+}
+
+std::string ranks_text(const World& w, const std::string& slabs) {
+  if (w.size() == 1) return "";
+  return "ranks     " + std::to_string(w.size()) + " x " + std::to_string(omp_threads()) +
+         " threads\nslabs     " + slabs + "\n";
 }
 
 }  // namespace
 
 int run_case(const RunOptions& opt) {
+  World one;
+  return run_case(opt, one);
+}
+
+int run_case(const RunOptions& opt, World& w) {
   Inputs in;
-  std::unique_ptr<Solver> solver;
   const Backend backend = resolve_backend(opt.backend);
-  try {
-    in = load_inputs(opt);
-    if (in.restart)
-      solver = make_solver(backend, in.c.physics, std::move(in.particles), opt.solver,
-                           {in.state.time, in.state.step, restart_dt(in.c.physics, in.state.dt)});
-    else
-      solver = make_solver(backend, in.c, opt.solver);
-  } catch (const std::exception& e) {
-    return fail(e.what());
-  }
+  if (!agree(w, attempt([&] { in = load_inputs(opt); }))) return 2;
   const Case& c = in.c;
   const fs::path out = output_folder(opt, c);
-  if (const int code = prepare_output(opt, out); code != 0) return code;
-  Solver& s = *solver;
-  const std::string head = run_summary(c, s) + "backend   " + s.backend_name() + "\n";
-  if (!opt.quiet) std::cout << head << std::flush;
-  write_log_head(out, in.restart,
-                 head + "device    " + device_text(backend) + "\n" + options_text(opt, out), c);
+  if (!agree(w, w.root() ? prepare_output(opt, out) : "")) return 2;
 
+  std::unique_ptr<Partition> part;
+  std::unique_ptr<Solver> solver;
+  const SolverStart start = in.restart ? SolverStart{in.state.time, in.state.step,
+                                                     restart_dt(c.physics, in.state.dt)}
+                                       : SolverStart{};
+  if (!agree(w, attempt([&] {
+        part = w.partition(c.physics, in.particles);
+        solver = make_solver(backend, c.physics, part->local_particles(in.particles), opt.solver,
+                             start);
+      })))
+    return 2;
+  Solver& s = *solver;
+  part->attach(s);
+  const std::string head = run_summary(c, in.particles, s) + ranks_text(w, part->describe(s)) +
+                           "backend   " + s.backend_name() + "\n";
+  if (w.root()) {
+    if (!opt.quiet) std::cout << head << std::flush;
+    write_log_head(out, in.restart,
+                   head + "device    " + device_text(backend) + "\n" + options_text(opt, out), c);
+  }
   const RunState rs =
       in.restart ? RunState{in.state.next_output_time, in.state.snapshot_index} : RunState{0.0, 0};
+  if (!w.root() || !in.restart) in.particles = ParticleSet();  // rank 0 keeps a restart's state
+
+  RunResult r;
   const long first_step = s.step_count();
   const auto t0 = Clock::now();
-  std::string outcome;
   int code = 0;
-  try {
-    Run r(opt, c, s, out, rs);
-    code = r.run(!in.restart);
-    outcome = r.outcome();
-    if (!opt.quiet)
-      std::cout << "done: " << s.step_count() << " steps, t = " << s.time() << " s, "
-                << r.snapshots() << " snapshots in " << out.string() << ", "
-                << domain_exits(s.host_particles(), c.physics) << ", " << seconds_since(t0)
-                << " s wall\n";
-  } catch (const std::exception& e) {
-    outcome = std::string("error: ") + e.what();
-    code = fail(e.what());
+  int snapshots = 0;
+  std::unique_ptr<Run> run;
+  const std::string error = attempt([&] {
+    run = std::make_unique<Run>(opt, c, s, *part, w, out, rs);
+    code = run->run(!in.restart, in.particles);
+    r.outcome = run->outcome();
+    r.rebalances = run->rebalances();
+    snapshots = run->snapshots();
+  });
+  if (!error.empty()) {
+    r.outcome = "error: " + error;
+    code = fail(error);
   }
-  write_log_result(out, s, first_step, seconds_since(t0), outcome,
-                   domain_exits(s.host_particles(), c.physics));
+  r.wall = seconds_since(t0);
+  std::vector<double> seconds(s.stage_seconds().begin(), s.stage_seconds().end());
+  seconds.push_back(part->exchange_seconds());
+  w.max(seconds);
+  std::copy(seconds.begin(), seconds.begin() + kNumStages, r.stage_seconds.begin());
+  r.exchange = seconds[kNumStages];
+  ParticleSet final_state;
+  const std::string gathered = attempt([&] { final_state = part->gather_output(s); });
+  if (!w.root()) return code;
+  r.steps = s.step_count() - first_step;
+  r.now_at = s.step_count();
+  r.time = s.time();
+  r.exits = domain_exits(final_state, c.physics);
+  if (!opt.quiet && error.empty())
+    std::cout << "done: " << s.step_count() << " steps, t = " << s.time() << " s, " << snapshots
+              << " snapshots in " << out.string() << ", " << r.exits << ", " << r.wall
+              << " s wall\n";
+  write_log_result(out, r, w.size());
   return code;
 }
 
-std::string run_summary(const Case& c, const Solver& s) {
-  const ParticleSet& p = c.particles;
+std::string run_summary(const Case& c, const ParticleSet& p, const Solver& s) {
   const StageConstants& k = s.constants();
   std::ostringstream o;
   o << "case      " << c.name << " (" << c.source_path << "), " << c.physics.dim << "D, scheme "

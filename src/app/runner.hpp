@@ -1,5 +1,5 @@
-// The run driver behind `mpsflow run`: case, solver, output schedule, progress, log,
-// checkpoints and restart.
+// The run driver behind `mpsflow run`, on one rank or under mpirun: case, solver,
+// output schedule, progress, log, faults, checkpoints and restart.
 #pragma once
 
 #include <string>
@@ -27,11 +27,17 @@ struct RunOptions {
   double checkpoint_every_minutes = 0;
 };
 
-// The start-up summary: particles by type, buckets, radii, n0, lambda0, c, dt.
-std::string run_summary(const Case& c, const Solver& s);
+class World;
 
-// Runs a case to its end; returns the process exit code (0 success). Errors are printed
-// to stderr with the file, key and reason.
+// The start-up summary: particles (all of the run's) by type, buckets, radii, n0,
+// lambda0, c, dt.
+std::string run_summary(const Case& c, const ParticleSet& particles, const Solver& s);
+
+// Runs a case (or continues a checkpoint) to its end over the ranks of `world`, one
+// rank or many alike; returns the process exit code (0 success), the same on every
+// rank. Errors are printed to stderr with the file, key and reason, once.
+int run_case(const RunOptions& options, World& world);
+// On one rank.
 int run_case(const RunOptions& options);
 
 }  // namespace mps

@@ -466,7 +466,8 @@ std::string text_with_overrides(const std::string& text,
 }  // namespace
 
 Case parse_case_limited(const std::string& text, const std::string& path,
-                        const std::vector<std::string>& overrides, std::size_t max_particles) {
+                        const std::vector<std::string>& overrides, std::size_t max_particles,
+                        Particles particles) {
   toml::Document doc = toml::parse(text, path);
   for (const std::string& setting : overrides) apply_override(doc, setting);
   const CaseReader r(doc);
@@ -493,13 +494,14 @@ Case parse_case_limited(const std::string& text, const std::string& path,
       static_cast<double>(tank.fluid_last[vertical] - tank.fluid_first[vertical] + 1) * l0;
   c.wall_face_x = -0.5 * l0;
   c.floor_z = -0.5 * l0;
-  c.particles = generate_particles(tank);
+  if (particles == Particles::kGenerate) c.particles = generate_particles(tank);
   return c;
 }
 
 Case parse_case(const std::string& text, const std::string& path,
-                const std::vector<std::string>& overrides) {
-  return parse_case_limited(text, path, overrides, std::numeric_limits<std::size_t>::max());
+                const std::vector<std::string>& overrides, Particles particles) {
+  return parse_case_limited(text, path, overrides, std::numeric_limits<std::size_t>::max(),
+                            particles);
 }
 
 Case load_case(const std::string& path, const std::vector<std::string>& overrides) {

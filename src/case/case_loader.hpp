@@ -13,6 +13,7 @@ namespace mps {
 // parse_case with an extra ceiling on the particle count: a case needing more than
 // max_particles throws CaseError (key 'particles.spacing') before generating anything.
 Case parse_case_limited(const std::string& text, const std::string& path,
-                        const std::vector<std::string>& overrides, std::size_t max_particles);
+                        const std::vector<std::string>& overrides, std::size_t max_particles,
+                        Particles particles = Particles::kGenerate);
 
 }  // namespace mps

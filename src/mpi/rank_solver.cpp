@@ -1,29 +1,37 @@
 #include "mpi/rank_solver.hpp"
 
+#include "mps/bucket_grid.hpp"
+
 namespace mps {
 
+Decomposition balanced_decomposition(const BucketGrid& grid, const ParticleSet& all, int ranks) {
+  return Decomposition::balanced(column_counts(all, grid.geometry()), ranks);
+}
+
 Decomposition balanced_decomposition(const Case& c, int ranks) {
-  const BucketGrid grid(c.physics);
-  return Decomposition::balanced(column_counts(c.particles, grid.geometry()), ranks);
+  return balanced_decomposition(BucketGrid(c.physics), c.particles, ranks);
 }
 
 std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, int rank,
                                          Backend backend, const SolverOptions& options) {
   const BucketGrid grid(c.physics);
-  Case local = c;
-  local.particles = slab_particles(c.particles, d, grid.geometry(), rank);
-  return make_solver(backend, local, options);
+  return make_solver(backend, c.physics, slab_particles(c.particles, d, grid.geometry(), rank),
+                     options, {});
 }
 
-std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
-                                              Solver& s) {
-  auto exchange = std::make_unique<HaloExchange>(comm, d, s.grid().geometry(),
-                                                 std::int64_t(c.particles.size()));
+std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, std::int64_t id_count,
+                                              const Decomposition& d, Solver& s) {
+  auto exchange = std::make_unique<HaloExchange>(comm, d, s.grid().geometry(), id_count);
   double dt = s.dt();
   MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MIN, comm);
   s.set_dt(dt);
   s.set_hooks(exchange.get());
   return exchange;
+}
+
+std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
+                                              Solver& s) {
+  return attach_exchange(comm, std::int64_t(c.particles.size()), d, s);
 }
 
 }  // namespace mps

@@ -12,7 +12,8 @@
 
 namespace mps {
 
-// The slabs of c balanced by particle count over `ranks` ranks.
+// The slabs of the particles balanced by work over `ranks` ranks.
+Decomposition balanced_decomposition(const BucketGrid& grid, const ParticleSet& all, int ranks);
 Decomposition balanced_decomposition(const Case& c, int ranks);
 
 // Not collective (a rank may fail alone: agree before going on). c: the whole case,
@@ -21,8 +22,10 @@ std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, 
                                          Backend backend, const SolverOptions& options);
 
 // Collective: the exchange that becomes s's step hooks (keep it alive while s steps).
-// The first dt is made the smallest over the ranks, each having seen only its own
-// particles, so that all of them step alike.
+// id_count: one more than the largest particle id. The first dt is made the smallest
+// over the ranks, each having seen only its own particles, so that all step alike.
+std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, std::int64_t id_count,
+                                              const Decomposition& d, Solver& s);
 std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
                                               Solver& s);
 

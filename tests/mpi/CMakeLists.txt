@@ -1,10 +1,9 @@
 # The MPI suite: one executable, run under mpirun with 2, 3 and 4 ranks (label mpi).
 add_executable(mps_tests_mpi test_main.cpp test_decomposition.cpp test_rank_equivalence.cpp
-                             test_distributed_run.cpp)
+                             test_distributed_run.cpp test_restart_ranks.cpp)
 target_include_directories(mps_tests_mpi PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(mps_tests_mpi PRIVATE ${MPS_WARNINGS})
-# mps_mpi before mps_app: the static mps_mpi needs make_solver from mps_app
-target_link_libraries(mps_tests_mpi PRIVATE mps_mpi mps_app GTest::gtest)
+target_link_libraries(mps_tests_mpi PRIVATE mps_app GTest::gtest)
 target_compile_definitions(mps_tests_mpi PRIVATE MPS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 foreach(ranks 2 3 4)

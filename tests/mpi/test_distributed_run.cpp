@@ -3,7 +3,7 @@
 
 #include <filesystem>
 
-#include "mpi/distributed_run.hpp"
+#include "app/distributed_run.hpp"
 #include "mpi_support.hpp"
 
 namespace fs = std::filesystem;

@@ -1,0 +1,93 @@
+#include "mpi/mpi_world.hpp"
+
+#include <algorithm>
+#include <optional>
+
+#include "mpi/gather.hpp"
+#include "mpi/rank_solver.hpp"
+#include "mps/bucket_grid.hpp"
+
+namespace mps {
+namespace {
+
+// Slabs of bucket columns placed by particle work, a one-bucket halo from the two
+// neighbour slabs, re-balanced every kRebalanceEvery steps.
+class SlabPartition final : public Partition {
+ public:
+  SlabPartition(MPI_Comm comm, const PhysicsParams& physics, const ParticleSet& all)
+      : comm_(comm), grid_(physics), d_(balanced_decomposition(grid_, all, ranks(comm))) {
+    std::int64_t ids = 0;
+    for (std::int64_t id : all.id) ids = std::max(ids, id + 1);
+    id_count_ = ids;
+  }
+  ParticleSet local_particles(const ParticleSet& all) override {
+    MPI_Comm_rank(comm_, &rank_);
+    return slab_particles(all, d_, grid_.geometry(), rank_);
+  }
+  void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s); }
+  std::string between_steps(Solver& s) override {
+    if (s.step_count() == 0 || s.step_count() % kRebalanceEvery != 0) return "";
+    const std::vector<int> before = exchange_->decomposition().cuts();
+    const std::vector<long> counts = exchange_->rebalance(s);
+    if (exchange_->decomposition().cuts() == before) return "";
+    return "step " + std::to_string(s.step_count()) + ": slabs " +
+           exchange_->decomposition().describe(counts);
+  }
+  const ParticleSet& gather_output(Solver& s) override {
+    exchange_->at(StepHooks::kStepBegin, s);  // a fresh halo: full neighbourhoods
+    s.update_output_fields();
+    gathered_ = gather_particles(comm_, exchange_->owned(s));
+    return gathered_;
+  }
+  std::string describe(Solver& s) override {
+    std::vector<long> counts = column_counts(exchange_->owned(s), grid_.geometry());
+    MPI_Allreduce(MPI_IN_PLACE, counts.data(), int(counts.size()), MPI_LONG, MPI_SUM, comm_);
+    return exchange_->decomposition().describe(counts) + " (rebalanced every " +
+           std::to_string(kRebalanceEvery) + " steps)";
+  }
+  double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
+
+ private:
+  static int ranks(MPI_Comm comm) {
+    int n = 1;
+    MPI_Comm_size(comm, &n);
+    return n;
+  }
+  MPI_Comm comm_;
+  BucketGrid grid_;
+  Decomposition d_;
+  int rank_ = 0;
+  std::int64_t id_count_ = 0;
+  std::unique_ptr<HaloExchange> exchange_;
+  ParticleSet gathered_;
+};
+
+}  // namespace
+
+MpiWorld::MpiWorld(MPI_Comm comm) : comm_(comm) {
+  MPI_Comm_rank(comm_, &rank_);
+  MPI_Comm_size(comm_, &size_);
+}
+
+int MpiWorld::first_failing(bool failed) {
+  int mine = failed ? rank_ : size_, first = size_;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_);
+  return first == size_ ? -1 : first;
+}
+
+void MpiWorld::max(std::vector<double>& values) {
+  MPI_Allreduce(MPI_IN_PLACE, values.data(), int(values.size()), MPI_DOUBLE, MPI_MAX, comm_);
+}
+
+long MpiWorld::sum(long value) {
+  MPI_Allreduce(MPI_IN_PLACE, &value, 1, MPI_LONG, MPI_SUM, comm_);
+  return value;
+}
+
+std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics,
+                                               const ParticleSet& all) {
+  if (size_ == 1) return World::partition(physics, all);
+  return std::make_unique<SlabPartition>(comm_, physics, all);
+}
+
+}  // namespace mps
