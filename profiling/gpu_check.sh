@@ -2,7 +2,7 @@
 # One call on a GPU machine: build for sm_90 from source, GPU tests, compute-sanitizer
 # memcheck + racecheck on small cases, the benchmark, the scale runs and Nsight Compute.
 # Writes $OUT/gpu_check.log (OUT defaults to build-gpu/out) and each step's files beside.
-#   usage: profiling/gpu_check.sh [all|build|test|sanitize|bench|scale|ncu]...  (default: all)
+#   usage: profiling/gpu_check.sh [all|build|test|mpi|sanitize|bench|scale|ncu]...  (default: all)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 OUT=${OUT:-build-gpu/out}
@@ -26,6 +26,17 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
   fi
   if want test; then
     run ctest --test-dir "$BUILD" -L gpu --output-on-failure -j 1
+  fi
+  if want mpi; then
+    # The MPI hooks over the CUDA backend: 2 ranks on one GPU against 1 rank.
+    for ranks in 1 2; do
+      run mpirun --oversubscribe --allow-run-as-root -n $ranks "$BUILD/mpsflow" run \
+        cases/dambreak_small.toml --backend cuda --steps 300 --out "$BUILD/mpi_$ranks" \
+        --overwrite --quiet --set output.interval=0.04
+    done
+    run python3 tools/compare_snapshots.py "$BUILD/mpi_1/snap_000001.h5" \
+      "$BUILD/mpi_2/snap_000001.h5" --l0 0.01
+    tail -n 12 "$BUILD/mpi_2/run.log"
   fi
   if want bench; then
     run "$BUILD/profiling/mpsflow-bench" cases/dambreak.toml --steps 200 --cpu-steps ${CPU_STEPS:-200} \
