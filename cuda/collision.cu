@@ -1,5 +1,5 @@
 // Textbook collision step: velocity after collision, then the position correction.
-#include "mps/particle_update.hpp"
+#include "physics/particle_update.hpp"
 #include "per_particle.cuh"
 #include "stages.hpp"
 

@@ -5,7 +5,7 @@
 #include <cuda_runtime.h>
 
 #include "device_buffer.hpp"
-#include "mps/particle_view.hpp"
+#include "physics/particle_view.hpp"
 #include "mps/particles.hpp"
 
 namespace mps::cuda {

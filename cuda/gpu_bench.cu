@@ -4,7 +4,7 @@
 
 #include "cuda_backend.hpp"
 #include "device_buffer.hpp"
-#include "mps/gpu_bench.hpp"
+#include "bench/gpu_bench.hpp"
 
 namespace mps::bench {
 namespace {

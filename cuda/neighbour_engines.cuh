@@ -18,7 +18,7 @@
 #include <string>
 
 #include "cuda_check.hpp"
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 #include "solver/engine_table.hpp"
 
 namespace mps::cuda {

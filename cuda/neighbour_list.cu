@@ -1,6 +1,6 @@
 #include "neighbour_list.hpp"
 
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps::cuda {
 namespace {

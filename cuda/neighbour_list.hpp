@@ -8,7 +8,7 @@
 #include <cuda_runtime.h>
 
 #include "device_buffer.hpp"
-#include "mps/particle_view.hpp"
+#include "physics/particle_view.hpp"
 #include "neighbour_engines.cuh"
 
 namespace mps::cuda {

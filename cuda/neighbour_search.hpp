@@ -9,7 +9,7 @@
 #include <memory>
 
 #include "device_particles.hpp"
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "neighbour_engines.cuh"
 #include "neighbour_list.hpp"
 #include "sort_by_bucket.hpp"

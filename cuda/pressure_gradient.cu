@@ -1,5 +1,5 @@
 // Proc 4 + 5: pressure gradient, then the corrected velocity and position.
-#include "mps/particle_update.hpp"
+#include "physics/particle_update.hpp"
 #include "stages.hpp"
 
 namespace mps::cuda {

@@ -2,7 +2,7 @@
 
 #include <cub/device/device_radix_sort.cuh>
 
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 #include "per_particle.cuh"
 
 namespace mps::cuda {

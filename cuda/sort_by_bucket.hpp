@@ -6,8 +6,8 @@
 
 #include "device_buffer.hpp"
 #include "device_particles.hpp"
-#include "mps/bucket_grid.hpp"
-#include "mps/particle_view.hpp"
+#include "neighbour/bucket_grid.hpp"
+#include "physics/particle_view.hpp"
 
 namespace mps::cuda {
 

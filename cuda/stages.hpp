@@ -3,8 +3,8 @@
 
 #include <cuda_runtime.h>
 
-#include "mps/bucket_grid.hpp"
-#include "mps/pair_terms.hpp"
+#include "neighbour/bucket_grid.hpp"
+#include "physics/pair_terms.hpp"
 #include "mps/params.hpp"
 #include "neighbour_engines.cuh"
 #include "step_reductions.cuh"

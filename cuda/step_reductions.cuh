@@ -8,7 +8,7 @@
 
 #include <cub/block/block_reduce.cuh>
 
-#include "mps/particle_update.hpp"
+#include "physics/particle_update.hpp"
 
 namespace mps::cuda {
 

@@ -1,5 +1,5 @@
 // Proc 1 + 2: viscosity Laplacian, then predicted velocity and position.
-#include "mps/particle_update.hpp"
+#include "physics/particle_update.hpp"
 #include "per_particle.cuh"
 #include "stages.hpp"
 

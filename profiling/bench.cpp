@@ -20,8 +20,8 @@
 
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
-#include "mps/gpu_bench.hpp"
-#include "mps/bucket_grid.hpp"
+#include "bench/gpu_bench.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "mps/solver.hpp"
 
 namespace {

@@ -2,7 +2,7 @@
 #include <stdexcept>
 
 #include "mps/cuda_backend.hpp"
-#include "mps/gpu_bench.hpp"
+#include "bench/gpu_bench.hpp"
 #include "mps/solver.hpp"
 #include "solver/step_backend.hpp"
 

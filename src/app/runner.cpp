@@ -19,7 +19,7 @@
 #include <thread>
 
 #include "app/world.hpp"
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/io.hpp"

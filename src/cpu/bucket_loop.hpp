@@ -2,7 +2,7 @@
 // OpenMP over loop-1 (target buckets) and the schedule chosen at run time.
 #pragma once
 
-#include "mps/particle_view.hpp"
+#include "physics/particle_view.hpp"
 
 namespace mps {
 

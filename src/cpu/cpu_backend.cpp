@@ -12,8 +12,8 @@
 
 #include "cpu/bucket_loop.hpp"
 #include "cpu/number_density_simd.hpp"
-#include "mps/bucket_grid.hpp"
-#include "mps/particle_update.hpp"
+#include "neighbour/bucket_grid.hpp"
+#include "physics/particle_update.hpp"
 #include "solver/engine_table.hpp"
 #include "solver/step_backend.hpp"
 

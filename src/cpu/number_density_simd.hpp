@@ -6,7 +6,7 @@
 
 #include <vector>
 
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 #include "mps/params.hpp"
 
 namespace mps {

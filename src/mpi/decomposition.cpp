@@ -4,7 +4,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 

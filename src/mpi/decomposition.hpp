@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "mps/particles.hpp"
 
 namespace mps {

@@ -2,7 +2,7 @@
 
 #include <utility>
 
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 namespace {

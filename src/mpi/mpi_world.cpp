@@ -5,7 +5,7 @@
 
 #include "mpi/gather.hpp"
 #include "mpi/rank_solver.hpp"
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 
 namespace mps {
 namespace {

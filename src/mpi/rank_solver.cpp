@@ -1,6 +1,6 @@
 #include "mpi/rank_solver.hpp"
 
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 
 namespace mps {
 

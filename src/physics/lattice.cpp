@@ -1,4 +1,4 @@
-#include "mps/lattice.hpp"
+#include "physics/lattice.hpp"
 
 #include <cmath>
 

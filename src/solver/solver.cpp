@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "mps/bucket_grid.hpp"
-#include "mps/lattice.hpp"
-#include "mps/particle_update.hpp"
+#include "neighbour/bucket_grid.hpp"
+#include "physics/lattice.hpp"
+#include "physics/particle_update.hpp"
 #include "solver/step_backend.hpp"
 
 namespace mps {

@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "mps/lattice.hpp"
-#include "mps/pair_terms.hpp"
+#include "physics/lattice.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 namespace {

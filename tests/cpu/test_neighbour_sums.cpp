@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "mps/solver.hpp"
 #include "support/brute_force.hpp"
 #include "support/random_particles.hpp"

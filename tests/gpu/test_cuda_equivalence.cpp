@@ -16,7 +16,7 @@
 
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
-#include "mps/gpu_bench.hpp"
+#include "bench/gpu_bench.hpp"
 #include "mps/solver.hpp"
 #include "support/random_particles.hpp"
 

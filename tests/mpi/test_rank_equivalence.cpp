@@ -6,7 +6,7 @@
 #include <cstdio>
 
 #include "mpi_support.hpp"
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps::test {
 namespace {

@@ -1,4 +1,4 @@
-#include "mps/bucket_grid.hpp"
+#include "neighbour/bucket_grid.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "mps/params.hpp"
-#include "mps/particle_view.hpp"
+#include "physics/particle_view.hpp"
 #include "mps/real.hpp"
 
 namespace mps {

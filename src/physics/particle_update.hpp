@@ -1,8 +1,8 @@
 // Per-particle updates between the neighbour stages, shared by the CPU and GPU paths.
 #pragma once
 
-#include "mps/bucket_grid.hpp"
-#include "mps/pair_terms.hpp"
+#include "neighbour/bucket_grid.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 

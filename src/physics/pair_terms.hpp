@@ -12,7 +12,7 @@
 
 #include <cmath>
 
-#include "mps/particle_view.hpp"
+#include "physics/particle_view.hpp"
 #include "mps/stage_constants.hpp"
 #include "mps/real.hpp"
 

@@ -1,7 +1,7 @@
 // Proc 0: n0 and lambda0 from a perfect lattice around a fully surrounded particle.
 #pragma once
 
-#include "mps/pair_terms.hpp"
+#include "physics/pair_terms.hpp"
 #include "mps/params.hpp"
 
 namespace mps {
