@@ -23,6 +23,7 @@
 #include "bench/gpu_bench.hpp"
 #include "neighbour/bucket_grid.hpp"
 #include "mps/solver.hpp"
+#include "solver/engine_table.hpp"
 
 namespace {
 
@@ -134,25 +135,29 @@ struct Report {
   double step_floor = 0;
 };
 
-const struct GpuVariant {
-  const char* engine;
+struct GpuVariant {
+  std::string engine;
   int block;
-  const char* label;
-} kGpuVariants[] = {{"opt1", 64, "GPU opt 1 (64)"},
-                    {"opt2", 16, "GPU opt 2: 16"},
-                    {"opt2", 32, "GPU opt 2: 32"},
-                    {"opt2", 64, "GPU opt 2: 64"},
-                    {"opt2", 128, "GPU opt 2: 128"},
-                    {"warp", 64, "GPU warp/bucket: 64"},
-                    {"warp", 128, "GPU warp/bucket: 128"},
-                    {"warp", 256, "GPU warp/bucket: 256"},
-                    {"thread", 128, "GPU thread/particle, rows (baseline): 128"},
-                    {"list-batch1", 128, "GPU Verlet list, 1 entry at a time, 16-bit: 128"},
-                    {"list", 64, "GPU Verlet list, 4 at a time, 16-bit: 64"},
-                    {"list", 128, "GPU Verlet list, 4 at a time, 16-bit: 128"},
-                    {"list", 256, "GPU Verlet list, 4 at a time, 16-bit: 256"},
-                    {"list-batch8", 128, "GPU Verlet list, 8 at a time, 16-bit: 128"},
-                    {"list-wide", 128, "GPU Verlet list, 4 at a time, 32-bit entries: 128"}};
+  std::string label;
+};
+
+// Every CUDA engine of the engine table at its default block size, and the block sizes
+// the paper and the last rounds compared for opt 2, warp and list.
+std::vector<GpuVariant> gpu_variants() {
+  std::vector<GpuVariant> v;
+  for (const EngineEntry& e : kEngines) {
+    if (e.backend != Backend::kCuda) continue;
+    std::vector<int> blocks = {e.default_block};
+    if (e.engine == Engine::kOpt2) blocks = {16, 32, 64, 128};
+    if (e.engine == Engine::kWarp) blocks = {64, 128, 256};
+    if (std::string(e.name) == "list") blocks = {64, 128, 256};
+    for (int b : blocks)
+      v.push_back({e.name, b, "GPU " + std::string(e.name) + " (" + e.summary + "): " +
+                                  std::to_string(b)});
+  }
+  return v;
+}
+const std::vector<GpuVariant> kGpuVariants = gpu_variants();
 
 // The density pass of every variant after each of the first o.steps steps of the
 // default solver, on the same state.

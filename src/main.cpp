@@ -1,4 +1,5 @@
 // mpsflow command line: `mpsflow run CASE [options]`.
+#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <stdexcept>
@@ -6,13 +7,14 @@
 #include <vector>
 
 #include "app/runner.hpp"
+#include "solver/engine_table.hpp"
 #ifdef MPS_HAVE_MPI
 #include "app/distributed_run.hpp"
 #endif
 
 namespace {
 
-const char* kUsage = R"(usage: mpsflow run CASE [options]
+const char* kUsageText = R"(usage: mpsflow run CASE [options]
        mpsflow run --restart CHECKPOINT [options]
 
 options:
@@ -20,9 +22,7 @@ options:
   --backend auto|cpu|cuda   default auto: cuda when a GPU is present, else cpu
   --threads N               OpenMP threads of the CPU path (default: all)
   --schedule dynamic|static|guided[,CHUNK]   OpenMP schedule of loop-1 (default dynamic,1)
-  --engine NAME             neighbour engine: cuda opt1, opt2, warp, thread or list
-                            (Verlet lists, the default); cpu density opt1 or simd
-                            (default simd)
+  --engine NAME             neighbour engine (the engines are listed below)
   --block-size N            CUDA block size of the engine (opt2: 16, 32, 64, 128)
   --no-graphs               CUDA: launch each stage on its own instead of replaying a
                             step's stages as one CUDA graph (per-stage NVTX ranges)
@@ -44,6 +44,20 @@ exit status: 0 finished, 1 usage error, 2 bad case, checkpoint or output folder,
   3 fault (non-finite or exploding state; last_good.h5 written), 128 + signal number
   when stopped by SIGINT (130) or SIGTERM (143) after writing a checkpoint
 )";
+
+// The usage text, with the engine table (src/solver/engine_table.hpp).
+std::string usage() {
+  std::string text = kUsageText;
+  text += "\nengines (--engine):\n";
+  for (const mps::EngineEntry& e : mps::kEngines) {
+    char line[160];
+    std::snprintf(line, sizeof line, "  %-4s %-12s %s%s\n",
+                  e.backend == mps::Backend::kCuda ? "cuda" : "cpu", e.name, e.summary,
+                  e.is_default ? " (default)" : "");
+    text += line;
+  }
+  return text;
+}
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -171,14 +185,14 @@ int main(int argc, char** argv) {
 #endif
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
-    std::cout << kUsage;
+    std::cout << usage();
     return args.empty() ? 1 : 0;
   }
   try {
     if (args[0] == "run") return run(parse_run({args.begin() + 1, args.end()}), ranks);
     throw UsageError("unknown command '" + args[0] + "'");
   } catch (const UsageError& e) {
-    std::cerr << "mpsflow: " << e.what() << "\n\n" << kUsage;
+    std::cerr << "mpsflow: " << e.what() << "\n\n" << usage();
     return 1;
   }
 }
