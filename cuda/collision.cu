@@ -1,6 +1,6 @@
 // Textbook collision step: velocity after collision, then the position correction.
-#include "physics/particle_update.hpp"
 #include "per_particle.cuh"
+#include "physics/particle_update.hpp"
 #include "stages.hpp"
 
 namespace mps::cuda {

@@ -59,8 +59,8 @@ namespace {
 // Two copies of every field (the sort's ping-pong), the packed records, accel and the
 // minimum pressure, plus the search's share.
 std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, std::size_t search_bytes) {
-  const std::size_t per_particle = 2 * (kParticleRecordBytes + sizeof(Vec4)) + sizeof(Vec3) +
-                                   sizeof(real) + search_bytes;
+  const std::size_t per_particle =
+      2 * (kParticleRecordBytes + sizeof(Vec4)) + sizeof(Vec3) + sizeof(real) + search_bytes;
   return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
 }
 

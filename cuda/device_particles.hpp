@@ -5,8 +5,8 @@
 #include <cuda_runtime.h>
 
 #include "device_buffer.hpp"
-#include "physics/particle_view.hpp"
 #include "mps/particles.hpp"
+#include "physics/particle_view.hpp"
 
 namespace mps::cuda {
 

@@ -2,9 +2,9 @@
 #include <stdexcept>
 #include <vector>
 
+#include "bench/gpu_bench.hpp"
 #include "cuda_backend.hpp"
 #include "device_buffer.hpp"
-#include "bench/gpu_bench.hpp"
 
 namespace mps::bench {
 namespace {

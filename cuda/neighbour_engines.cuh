@@ -54,7 +54,6 @@ struct DeviceBuckets {
   DeviceList list;
 };
 
-
 struct EngineConfig {
   Engine engine = Engine::kWarp;
   int block_size = 128;

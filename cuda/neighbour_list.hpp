@@ -8,8 +8,8 @@
 #include <cuda_runtime.h>
 
 #include "device_buffer.hpp"
-#include "physics/particle_view.hpp"
 #include "neighbour_engines.cuh"
+#include "physics/particle_view.hpp"
 
 namespace mps::cuda {
 

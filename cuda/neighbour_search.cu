@@ -62,8 +62,8 @@ void NeighbourSearch::engine_changed(const EngineConfig& cfg) {
 }
 
 DeviceBuckets NeighbourSearch::buckets(int n) const {
-  return {sorter_->first(), sorter_->count(),    neighbours_.get(), sorter_->sorted_keys(),
-          n,                grid_.num_buckets(), grid_.stencil(),   list_.view()};
+  return {sorter_->first(),    sorter_->count(), neighbours_.get(), sorter_->sorted_keys(), n,
+          grid_.num_buckets(), grid_.stencil(),  list_.view()};
 }
 
 // The sort's keys, indices and temporary storage; with the list, the positions of the

@@ -2,8 +2,8 @@
 
 #include <cub/device/device_radix_sort.cuh>
 
-#include "physics/pair_terms.hpp"
 #include "per_particle.cuh"
+#include "physics/pair_terms.hpp"
 
 namespace mps::cuda {
 namespace {

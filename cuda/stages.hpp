@@ -3,10 +3,10 @@
 
 #include <cuda_runtime.h>
 
-#include "neighbour/bucket_grid.hpp"
-#include "physics/pair_terms.hpp"
 #include "mps/params.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "neighbour_engines.cuh"
+#include "physics/pair_terms.hpp"
 #include "step_reductions.cuh"
 
 namespace mps::cuda {

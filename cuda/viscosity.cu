@@ -1,6 +1,6 @@
 // Proc 1 + 2: viscosity Laplacian, then predicted velocity and position.
-#include "physics/particle_update.hpp"
 #include "per_particle.cuh"
+#include "physics/particle_update.hpp"
 #include "stages.hpp"
 
 namespace mps::cuda {

@@ -18,11 +18,11 @@
 #include <string>
 #include <vector>
 
+#include "bench/gpu_bench.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
-#include "bench/gpu_bench.hpp"
-#include "neighbour/bucket_grid.hpp"
 #include "mps/solver.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "solver/engine_table.hpp"
 
 namespace {
@@ -152,8 +152,8 @@ std::vector<GpuVariant> gpu_variants() {
     if (e.engine == Engine::kWarp) blocks = {64, 128, 256};
     if (std::string(e.name) == "list") blocks = {64, 128, 256};
     for (int b : blocks)
-      v.push_back({e.name, b, "GPU " + std::string(e.name) + " (" + e.summary + "): " +
-                                  std::to_string(b)});
+      v.push_back(
+          {e.name, b, "GPU " + std::string(e.name) + " (" + e.summary + "): " + std::to_string(b)});
   }
   return v;
 }

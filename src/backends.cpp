@@ -1,8 +1,8 @@
 // Backend choice: make_solver() over the CPU and (when built) CUDA backends.
 #include <stdexcept>
 
-#include "mps/cuda_backend.hpp"
 #include "bench/gpu_bench.hpp"
+#include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
 #include "solver/step_backend.hpp"
 

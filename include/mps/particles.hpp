@@ -15,12 +15,12 @@
 namespace mps {
 
 // X(element type, name): SoA arrays, the paper's layout.
-#define MPS_PARTICLE_FIELDS(X)   \
-  X(Vec3, position)              \
-  X(Vec3, velocity)              \
-  X(real, pressure)              \
-  X(real, number_density)        \
-  X(std::int8_t, type)           \
+#define MPS_PARTICLE_FIELDS(X) \
+  X(Vec3, position)            \
+  X(Vec3, velocity)            \
+  X(real, pressure)            \
+  X(real, number_density)      \
+  X(std::int8_t, type)         \
   X(std::int64_t, id) /* stable across steps, re-orderings and ranks */
 
 // The fields in arrays of any kind: Array<T> is std::vector on the host, a device

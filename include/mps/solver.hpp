@@ -32,8 +32,8 @@ class StepBackend;
 struct StepContext;
 // Builds a backend's storage and stages over a solver's grid and constants.
 using BackendFactory = std::unique_ptr<StepBackend> (*)(const StepContext& context,
-                                                       ParticleSet particles,
-                                                       const SolverOptions& options);
+                                                        ParticleSet particles,
+                                                        const SolverOptions& options);
 
 // Points inside a step where a domain decomposition exchanges data (src/mpi). A hook
 // reads and writes the particle arrays on the host: pull_host() first, push_host() after.

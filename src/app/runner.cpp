@@ -19,10 +19,10 @@
 #include <thread>
 
 #include "app/world.hpp"
-#include "neighbour/bucket_grid.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/io.hpp"
+#include "neighbour/bucket_grid.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -198,8 +198,9 @@ class Progress {
     // The active count is this rank's: shown on one rank only.
     const std::string active =
         show_active_ ? "  " + std::to_string(s.active_count()) + " active" : "";
-    std::snprintf(line, sizeof line, "step %8ld  t %.4f / %.4f s  dt %.3e  %.1f steps/s%s  ETA %.0f s",
-                  s.step_count(), s.time(), end_, s.dt(), rate, active.c_str(), eta(s, rate));
+    std::snprintf(line, sizeof line,
+                  "step %8ld  t %.4f / %.4f s  dt %.3e  %.1f steps/s%s  ETA %.0f s", s.step_count(),
+                  s.time(), end_, s.dt(), rate, active.c_str(), eta(s, rate));
     // On a terminal, \r and "erase to the end of the line" rewrite the line in place.
     std::cerr << (tty_ ? "\r" : "") << line << (tty_ ? "\033[K" : "\n") << std::flush;
     last_ = now;
@@ -546,7 +547,7 @@ class Run {
   World& w_;
   fs::path out_;
   RunState rs_;
-  std::unique_ptr<SnapshotWriter> writer_;        // rank 0
+  std::unique_ptr<SnapshotWriter> writer_;         // rank 0
   std::unique_ptr<CheckpointKeeper> checkpoints_;  // rank 0
   Progress progress_;
   Clock::time_point last_checkpoint_ = Clock::now();
@@ -596,14 +597,14 @@ int run_case(const RunOptions& opt, World& w) {
 
   std::unique_ptr<Partition> part;
   std::unique_ptr<Solver> solver;
-  const SolverStart start = in.restart ? SolverStart{in.state.time, in.state.step,
-                                                     restart_dt(c.physics, in.state.dt)}
-                                       : SolverStart{};
+  const SolverStart start =
+      in.restart ? SolverStart{in.state.time, in.state.step, restart_dt(c.physics, in.state.dt)}
+                 : SolverStart{};
   if (!agree(w, attempt([&] {
-        part = w.partition(c.physics, in.particles);
-        solver = make_solver(backend, c.physics, part->local_particles(in.particles), opt.solver,
-                             start);
-      })))
+               part = w.partition(c.physics, in.particles);
+               solver = make_solver(backend, c.physics, part->local_particles(in.particles),
+                                    opt.solver, start);
+             })))
     return 2;
   Solver& s = *solver;
   part->attach(s);

@@ -50,7 +50,10 @@ double wall_seconds() {
 class CpuBackend final : public StepBackend {
  public:
   CpuBackend(const StepContext& context, ParticleSet particles, const SolverOptions& options)
-      : params_(context.params), k_(context.k), grid_(context.grid), particles_(std::move(particles)) {
+      : params_(context.params),
+        k_(context.k),
+        grid_(context.grid),
+        particles_(std::move(particles)) {
     set_options(options);
     resize_scratch();
   }
@@ -91,8 +94,12 @@ class CpuBackend final : public StepBackend {
     const ParticleView p = view();
     for_each_particle(p.n, [&](int i) { apply_collision(p, i, real(dt)); });
   }
-  void density_and_pressure() override { neighbour_pass(kDensity); }
-  void min_pressure() override { neighbour_pass(kMinPressure); }
+  void density_and_pressure() override {
+    neighbour_pass(kDensity);
+  }
+  void min_pressure() override {
+    neighbour_pass(kMinPressure);
+  }
   void gradient_and_correct(double dt) override {
     neighbour_pass(kGradient);
     const ParticleView p = view();
@@ -107,19 +114,37 @@ class CpuBackend final : public StepBackend {
     // fluid_speed2 maps non-finite states to +inf, which the reduction keeps
     return std::sqrt(max2);
   }
-  long active_count() const override { return active_; }
+  long active_count() const override {
+    return active_;
+  }
 
-  void stage_begin(Stage) override { stage_t0_ = wall_seconds(); }
-  void stage_end(Stage s) override { stage_seconds_[s] += wall_seconds() - stage_t0_; }
-  const std::array<double, kNumStages>& stage_seconds() override { return stage_seconds_; }
-  void reset_stage_seconds() override { stage_seconds_.fill(0); }
+  void stage_begin(Stage) override {
+    stage_t0_ = wall_seconds();
+  }
+  void stage_end(Stage s) override {
+    stage_seconds_[s] += wall_seconds() - stage_t0_;
+  }
+  const std::array<double, kNumStages>& stage_seconds() override {
+    return stage_seconds_;
+  }
+  void reset_stage_seconds() override {
+    stage_seconds_.fill(0);
+  }
 
   void neighbour_pass(Stage stage) override;
-  const std::vector<Vec3>& host_accel() override { return accel_; }
-  const std::vector<real>& host_min_pressure() override { return min_pressure_; }
+  const std::vector<Vec3>& host_accel() override {
+    return accel_;
+  }
+  const std::vector<real>& host_min_pressure() override {
+    return min_pressure_;
+  }
 
-  const ParticleSet& host_particles() override { return particles_; }
-  ParticleSet& local_particles() override { return particles_; }
+  const ParticleSet& host_particles() override {
+    return particles_;
+  }
+  ParticleSet& local_particles() override {
+    return particles_;
+  }
   void pull_host() override {}
   void push_host(bool resized) override {
     if (resized) resize_scratch();

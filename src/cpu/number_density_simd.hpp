@@ -6,8 +6,8 @@
 
 #include <vector>
 
-#include "physics/pair_terms.hpp"
 #include "mps/params.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "neighbour/bucket_grid.hpp"
 #include "mps/particles.hpp"
+#include "neighbour/bucket_grid.hpp"
 
 namespace mps {
 

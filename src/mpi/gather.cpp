@@ -33,9 +33,9 @@ ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) 
   const int n = static_cast<int>(local.size());
   MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
   ParticleSet all;
-  for_each_field([&](const char*, auto& to, const auto& from) {
-    to = gather_field(comm, from, counts, root);
-  }, all, local);
+  for_each_field(
+      [&](const char*, auto& to, const auto& from) { to = gather_field(comm, from, counts, root); },
+      all, local);
   if (rank != root) return all;
   // by id: files and comparisons that do not depend on the rank count
   std::vector<std::size_t> order(all.size());

@@ -5,8 +5,8 @@
 #include <vector>
 
 #include "mps/params.hpp"
-#include "physics/particle_view.hpp"
 #include "mps/real.hpp"
+#include "physics/particle_view.hpp"
 
 namespace mps {
 

@@ -1,8 +1,8 @@
 // Proc 0: n0 and lambda0 from a perfect lattice around a fully surrounded particle.
 #pragma once
 
-#include "physics/pair_terms.hpp"
 #include "mps/params.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 

@@ -12,9 +12,9 @@
 
 #include <cmath>
 
-#include "physics/particle_view.hpp"
-#include "mps/stage_constants.hpp"
 #include "mps/real.hpp"
+#include "mps/stage_constants.hpp"
+#include "physics/particle_view.hpp"
 
 namespace mps {
 

@@ -48,8 +48,7 @@ class StepBackend {
 
   // Runs a step's stages after the sort; a backend may record them once and replay
   // them (CUDA graphs) while `replayable` (no host hooks between the stages).
-  virtual void run_stages(const std::function<void()>& stages, double /*dt*/,
-                          bool /*replayable*/) {
+  virtual void run_stages(const std::function<void()>& stages, double /*dt*/, bool /*replayable*/) {
     stages();
   }
   virtual void stage_begin(Stage s) = 0;

@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "neighbour/bucket_grid.hpp"
 #include "mps/solver.hpp"
+#include "neighbour/bucket_grid.hpp"
 #include "support/brute_force.hpp"
 #include "support/random_particles.hpp"
 

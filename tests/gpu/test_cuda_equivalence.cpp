@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "bench/gpu_bench.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
-#include "bench/gpu_bench.hpp"
 #include "mps/solver.hpp"
 #include "support/random_particles.hpp"
 

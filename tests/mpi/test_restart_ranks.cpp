@@ -39,7 +39,8 @@ ParticleSet read_state(const fs::path& checkpoint) {
 
 TEST(RestartRanks, TwoRankCheckpointContinuesOnAnyRankCount) {
   const std::string case_path = std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml";
-  const fs::path base = fs::temp_directory_path() / ("mpsflow_restart_" + std::to_string(world_size()));
+  const fs::path base =
+      fs::temp_directory_path() / ("mpsflow_restart_" + std::to_string(world_size()));
   const fs::path first = base / "two_ranks", many = base / "all_ranks", one = base / "one_rank";
   const fs::path checkpoint = first / "checkpoint_0000000150.h5";
 
