@@ -35,6 +35,7 @@ class CudaBackend final : public StepBackend {
   real max_fluid_speed() override;
   void plan_next_step(double dt, real max_speed) override;
   long active_count() const override { return active_; }
+  long rebuild_count() const override { return search_.sort_count(); }
 
   void run_stages(const std::function<void()>& stages, double dt, bool replayable) override;
   void stage_begin(Stage s) override { timer_.begin(s, stream_); }

@@ -107,6 +107,8 @@ class Solver {
   double last_max_speed() const { return last_speed_; }
   // Particles not inactive, as of the last sort by bucket (CPU) or step (CUDA).
   long active_count() const;
+  // Sorts by bucket, with their neighbour-structure rebuilds, since construction.
+  long rebuild_count() const;
   const StageConstants& constants() const { return k_; }
   const BucketGrid& grid() const { return *grid_; }
   const PhysicsParams& params() const { return params_; }

@@ -348,9 +348,34 @@ void write_log_head(const fs::path& out, bool append, const std::string& text, c
 }
 
 // How a run ended, for run.log; stage seconds are the slowest rank's.
+// Wall-clock seconds of each step (the host waits for the GPU at every step's end, so
+// this is what a step costs, rebuilds included), and of the output.
+struct StepTimes {
+  std::vector<float> step_seconds;
+  double output_seconds = 0;
+  long rebuilds = 0;
+  double to_last_output = 0;  // [s] from the start of run_case to the last output on disk
+
+  // "mean 0.370 ms, median 0.310, p10-p90 0.290-0.520 ms over 20019 steps".
+  std::string describe() const {
+    if (step_seconds.empty()) return "no steps";
+    std::vector<float> t = step_seconds;
+    std::sort(t.begin(), t.end());
+    double sum = 0;
+    for (float x : t) sum += x;
+    auto at = [&](double q) { return 1e3 * t[std::size_t(q * double(t.size() - 1))]; };
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "mean %.4g ms, median %.4g, p10-p90 %.4g-%.4g ms over %zu steps", 1e3 * sum /
+                  double(t.size()), at(0.5), at(0.1), at(0.9), t.size());
+    return text;
+  }
+};
+
 struct RunResult {
   long steps = 0, now_at = 0;
   double time = 0, wall = 0, exchange = 0;
+  StepTimes times;
   std::string outcome, exits;
   std::array<double, kNumStages> stage_seconds{};
   std::vector<std::string> rebalances;
@@ -360,7 +385,13 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
   std::ofstream log(out / "run.log", std::ios::app);
   log << "outcome   " << r.outcome << "\nsteps     " << r.steps << " (now at step " << r.now_at
       << ")\ntime      " << r.time << " s\nwall      " << r.wall << " s, "
-      << double(r.steps) / std::max(r.wall, 1e-9) << " steps/s\ndomain    " << r.exits << "\n";
+      << double(r.steps) / std::max(r.wall, 1e-9) << " steps/s\ndomain    " << r.exits
+      << "\nstep      " << r.times.describe() << " (wall clock, rank 0; output excluded)"
+      << "\nrebuilds  " << r.times.rebuilds << " sorts by bucket with neighbour rebuilds ("
+      << double(r.steps) / double(std::max(1L, r.times.rebuilds)) << " steps each)"
+      << "\noutput    " << r.times.output_seconds << " s for snapshots and checkpoints"
+      << "\nsolution  " << r.times.to_last_output
+      << " s from the start to the last output on disk\n";
   if (ranks > 1) {
     const double steps = double(std::max(1L, r.steps));
     log << "halo      " << r.exchange / steps * 1e3
@@ -410,8 +441,9 @@ bool agree(World& w, const std::string& error) {
 class Run {
  public:
   Run(const RunOptions& opt, const Case& c, Solver& s, Partition& part, World& w,
-      const fs::path& out, RunState rs)
-      : opt_(opt),
+      const fs::path& out, RunState rs, Clock::time_point start)
+      : start_(start),
+        opt_(opt),
         c_(c),
         s_(s),
         part_(part),
@@ -443,7 +475,9 @@ class Run {
            (opt_.max_steps < 0 || s_.step_count() < opt_.max_steps)) {
       const std::string change = part_.between_steps(s_);
       if (!change.empty()) rebalanced(change);
+      const auto step_start = Clock::now();
       s_.step();
+      times_.step_seconds.push_back(float(seconds_since(step_start)));
       code = check_fault();
       if (code != 0) break;
       if (s_.time() >= rs_.next_output - eps) {
@@ -462,11 +496,30 @@ class Run {
   }
   const std::string& outcome() const { return outcome_; }
   int snapshots() const { return rs_.snapshots; }
+  StepTimes& times() { return times_; }
   const std::vector<std::string>& rebalances() const { return rebalances_; }
 
  private:
+  // Adds the time from construction to destruction to the output's, and notes when the
+  // last output was on disk.
+  class OutputTimer {
+   public:
+    explicit OutputTimer(Run& run) : run_(run), t0_(Clock::now()) {}
+    ~OutputTimer() {
+      run_.times_.output_seconds += seconds_since(t0_);
+      run_.times_.to_last_output = seconds_since(run_.start_);
+    }
+    OutputTimer(const OutputTimer&) = delete;
+    OutputTimer& operator=(const OutputTimer&) = delete;
+
+   private:
+    Run& run_;
+    Clock::time_point t0_;
+  };
+
   // Collective: 0, or 2 on every rank when rank 0 could not write the file.
   int snapshot() {
+    const OutputTimer timer(*this);
     const ParticleSet& all = part_.gather_output(s_);
     last_output_ = &all;
     std::string error;
@@ -488,6 +541,7 @@ class Run {
   // Collective. A checkpoint is a rebuild point: the next step sorts and rebuilds its
   // lists on every backend, as a restart from this file does, so both continue alike.
   int checkpoint() {
+    const OutputTimer timer(*this);
     const ParticleSet& all = part_.gather_output(s_);
     std::string error;
     if (w_.root())
@@ -540,6 +594,8 @@ class Run {
     if (w_.root() && !opt_.quiet) std::cout << "rebalance " << line << "\n" << std::flush;
   }
 
+  Clock::time_point start_;  // of run_case
+  StepTimes times_;
   const RunOptions& opt_;
   const Case& c_;
   Solver& s_;
@@ -588,6 +644,7 @@ int run_case(const RunOptions& opt) {
 }
 
 int run_case(const RunOptions& opt, World& w) {
+  const auto run_start = Clock::now();
   Inputs in;
   const Backend backend = resolve_backend(opt.backend);
   if (!agree(w, attempt([&] { in = load_inputs(opt); }))) return 2;
@@ -626,8 +683,11 @@ int run_case(const RunOptions& opt, World& w) {
   int snapshots = 0;
   std::unique_ptr<Run> run;
   const std::string error = attempt([&] {
-    run = std::make_unique<Run>(opt, c, s, *part, w, out, rs);
+    const long rebuilds_before = s.rebuild_count();
+    run = std::make_unique<Run>(opt, c, s, *part, w, out, rs, run_start);
     code = run->run(!in.restart, in.particles);
+    r.times = std::move(run->times());
+    r.times.rebuilds = s.rebuild_count() - rebuilds_before;
     r.outcome = run->outcome();
     r.rebalances = run->rebalances();
     snapshots = run->snapshots();

@@ -117,6 +117,7 @@ class CpuBackend final : public StepBackend {
   long active_count() const override {
     return active_;
   }
+  long rebuild_count() const override { return sorts_; }
 
   void stage_begin(Stage) override {
     stage_t0_ = wall_seconds();
@@ -178,7 +179,7 @@ class CpuBackend final : public StepBackend {
   std::vector<real> min_pressure_;
   std::vector<int> sort_keys_, order_;
   SoaPositions soa_;  // scratch of the SIMD density pass
-  long active_ = 0;
+  long active_ = 0, sorts_ = 0;
   double stage_t0_ = 0;
   std::array<double, kNumStages> stage_seconds_{};
 };
@@ -212,6 +213,7 @@ void CpuBackend::sort_by_bucket() {
   order_.resize(n);
   for (int i = 0; i < n; ++i) order_[start[sort_keys_[i]]++] = i;
   particles_.reorder(order_);
+  ++sorts_;
 }
 
 void CpuBackend::neighbour_pass(Stage stage) {

@@ -24,13 +24,12 @@ MPS_HD void predict(const ParticleView& p, int i, Vec3 gravity, real dt) {
   sync_point(p, i);
 }
 
-// Textbook collision: the velocity after collision (in accel) replaces u, and the
-// position moves by the velocity change times dt.
-MPS_HD void apply_collision(const ParticleView& p, int i, real dt) {
+// Textbook collision: the velocity after collision (in accel) replaces u; positions stay
+// (as ChkCol of the textbook's explicit program emps.cpp, which textbook_dambreak.toml
+// reproduces; docs/physics.md section 6).
+MPS_HD void apply_collision(const ParticleView& p, int i, real /*dt*/) {
   if (!is_fluid(p.type[i])) return;
-  p.pos[i] += dt * (p.accel[i] - p.vel[i]);
   p.vel[i] = p.accel[i];
-  sync_point(p, i);
 }
 
 // Proc 5: u = u* - dt grad P / rho, r = r* + dt (u - u*) (accel = -grad P / rho).

@@ -133,6 +133,9 @@ void Solver::push_host(bool resized) {
 long Solver::active_count() const {
   return backend_->active_count();
 }
+long Solver::rebuild_count() const {
+  return backend_->rebuild_count();
+}
 const std::array<double, kNumStages>& Solver::stage_seconds() const {
   return backend_->stage_seconds();
 }

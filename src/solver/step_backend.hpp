@@ -45,6 +45,8 @@ class StepBackend {
   // After Proc 6: the coming step's dt and the speed it came from (the rebuild check).
   virtual void plan_next_step(double /*dt*/, real /*max_speed*/) {}
   virtual long active_count() const = 0;
+  // Sorts by bucket (with the rebuild of what the engine reads) since construction.
+  virtual long rebuild_count() const = 0;
 
   // Runs a step's stages after the sort; a backend may record them once and replay
   // them (CUDA graphs) while `replayable` (no host hooks between the stages).
