@@ -12,8 +12,11 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <future>
 #include <iostream>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -366,8 +369,8 @@ struct StepTimes {
     auto at = [&](double q) { return 1e3 * t[std::size_t(q * double(t.size() - 1))]; };
     char text[200];
     std::snprintf(text, sizeof text,
-                  "mean %.4g ms, median %.4g, p10-p90 %.4g-%.4g ms over %zu steps", 1e3 * sum /
-                  double(t.size()), at(0.5), at(0.1), at(0.9), t.size());
+                  "mean %.4g ms, median %.4g, p10-p90 %.4g-%.4g ms over %zu steps",
+                  1e3 * sum / double(t.size()), at(0.5), at(0.1), at(0.9), t.size());
     return text;
   }
 };
@@ -410,6 +413,35 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
     log << line;
   }
 }
+
+// Writes snapshots on a background thread, one at a time, so that the solver steps on
+// while HDF5 writes the last one (rank 0). A failed write is reported by the next wait().
+class BackgroundWriter {
+ public:
+  explicit BackgroundWriter(SnapshotWriter& writer) : writer_(writer) {}
+  ~BackgroundWriter() { wait(); }
+  BackgroundWriter(const BackgroundWriter&) = delete;
+  BackgroundWriter& operator=(const BackgroundWriter&) = delete;
+
+  // Waits for the write in flight; its error, "" when it succeeded or there was none.
+  std::string wait() { return job_.valid() ? job_.get() : std::string(); }
+  // done runs on the writer's thread once the file is on disk.
+  void write(std::shared_ptr<const ParticleSet> p, SnapshotInfo info, std::function<void()> done) {
+    job_ = std::async(std::launch::async, [this, p = std::move(p), info, done = std::move(done)] {
+      try {
+        writer_.write(*p, info);
+      } catch (const std::exception& e) {
+        return std::string(e.what());
+      }
+      done();
+      return std::string();
+    });
+  }
+
+ private:
+  SnapshotWriter& writer_;
+  std::future<std::string> job_;
+};
 
 int fail(const std::string& message) {
   std::cerr << "mpsflow: error: " << message << "\n";
@@ -454,6 +486,7 @@ class Run {
     if (!w_.root()) return;
     writer_ = std::make_unique<SnapshotWriter>(out.string(), c.physics.dim, rs.snapshots);
     checkpoints_ = std::make_unique<CheckpointKeeper>(out);
+    background_ = std::make_unique<BackgroundWriter>(*writer_);
   }
 
   // Returns the exit code; outcome() describes how the run ended. good: the state a
@@ -465,7 +498,7 @@ class Run {
       rs_.next_output = c_.run.output_interval;
       remember_good(last_output_);
     } else {
-      remember_good(&good);
+      remember_good(std::make_shared<const ParticleSet>(good));
     }
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
@@ -492,7 +525,7 @@ class Run {
     progress_.maybe_print(s_, true);
     progress_.finish();
     if (code == 0 && last_snapshot_step != s_.step_count()) code = snapshot();
-    return code;
+    return finish_output(code);
   }
   const std::string& outcome() const { return outcome_; }
   int snapshots() const { return rs_.snapshots; }
@@ -505,10 +538,7 @@ class Run {
   class OutputTimer {
    public:
     explicit OutputTimer(Run& run) : run_(run), t0_(Clock::now()) {}
-    ~OutputTimer() {
-      run_.times_.output_seconds += seconds_since(t0_);
-      run_.times_.to_last_output = seconds_since(run_.start_);
-    }
+    ~OutputTimer() { run_.times_.output_seconds += seconds_since(t0_); }
     OutputTimer(const OutputTimer&) = delete;
     OutputTimer& operator=(const OutputTimer&) = delete;
 
@@ -517,14 +547,19 @@ class Run {
     Clock::time_point t0_;
   };
 
-  // Collective: 0, or 2 on every rank when rank 0 could not write the file.
+  // Collective: queues the snapshot on rank 0's writer thread; 0, or 2 on every rank
+  // when rank 0 could not write the previous snapshot.
   int snapshot() {
     const OutputTimer timer(*this);
     const ParticleSet& all = part_.gather_output(s_);
-    last_output_ = &all;
     std::string error;
-    if (w_.root())
-      error = attempt([&] { writer_->write(all, {s_.time(), s_.step_count(), s_.dt()}); });
+    if (w_.root()) {
+      error = background_->wait();
+      last_output_ = std::make_shared<const ParticleSet>(all);
+      const auto done = [this] { times_.to_last_output = seconds_since(start_); };
+      if (error.empty())
+        background_->write(last_output_, {s_.time(), s_.step_count(), s_.dt()}, done);
+    }
     if (!agree(w_, error)) {
       outcome_ = "error: " + error;
       return 2;
@@ -532,10 +567,19 @@ class Run {
     ++rs_.snapshots;
     return 0;
   }
+  // Collective: waits for the last snapshot on disk; 2 on every rank when it failed.
+  int finish_output(int code) {
+    const std::string error = w_.root() ? background_->wait() : "";
+    if (!agree(w_, error) && code == 0) {
+      outcome_ = "error: " + error;
+      return 2;
+    }
+    return code;
+  }
   // The state of the last snapshot or checkpoint, written as last_good.h5 on a fault.
-  void remember_good(const ParticleSet* all) {
+  void remember_good(std::shared_ptr<const ParticleSet> all) {
     if (!w_.root() || all == nullptr) return;
-    good_particles_ = *all;
+    good_particles_ = std::move(all);
     good_state_ = make_checkpoint_state(s_, c_, rs_);
   }
   // Collective. A checkpoint is a rebuild point: the next step sorts and rebuilds its
@@ -550,7 +594,7 @@ class Run {
       outcome_ = "error: " + error;
       return 2;
     }
-    remember_good(&all);
+    if (w_.root()) remember_good(std::make_shared<const ParticleSet>(all));
     s_.request_rebuild();
     last_checkpoint_ = Clock::now();
     checkpoint_step_ = s_.step_count();
@@ -583,7 +627,7 @@ class Run {
     outcome_ = "fault: " + why;
     if (!w_.root()) return 3;
     const fs::path path = out_ / "last_good.h5";
-    write_checkpoint(path.string(), good_particles_, good_state_);
+    write_checkpoint(path.string(), *good_particles_, good_state_);
     std::cerr << "\nmpsflow: error: " << why << "\nlast good state (step " << good_state_.step
               << ", t = " << good_state_.time << " s) written to " << path.string()
               << "; continue with: mpsflow run --restart " << path.string() << " --set ...\n";
@@ -608,8 +652,9 @@ class Run {
   Progress progress_;
   Clock::time_point last_checkpoint_ = Clock::now();
   long checkpoint_step_ = -1;
-  const ParticleSet* last_output_ = nullptr;  // what the last snapshot wrote
-  ParticleSet good_particles_;                // rank 0
+  std::unique_ptr<BackgroundWriter> background_;       // rank 0
+  std::shared_ptr<const ParticleSet> last_output_;     // what the last snapshot wrote
+  std::shared_ptr<const ParticleSet> good_particles_;  // rank 0
   CheckpointState good_state_;
   std::string outcome_ = "finished";
   std::vector<std::string> rebalances_;
