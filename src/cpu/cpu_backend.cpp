@@ -117,7 +117,9 @@ class CpuBackend final : public StepBackend {
   long active_count() const override {
     return active_;
   }
-  long rebuild_count() const override { return sorts_; }
+  long rebuild_count() const override {
+    return sorts_;
+  }
 
   void stage_begin(Stage) override {
     stage_t0_ = wall_seconds();
