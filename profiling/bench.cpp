@@ -187,7 +187,10 @@ StepRun run_steps(const Case& c, const Options& o, const std::string& engine, bo
   options.engine = engine;
   options.cuda_graphs = graphs;
   const double free_before = bench::gpu_free_bytes();
-  auto s = make_solver(Backend::kCuda, c, options);
+  // The physics a run with this engine uses (its bucket skin where the case sets none).
+  Case run_case = c;
+  run_case.physics = physics_for(Backend::kCuda, options, c.physics);
+  auto s = make_solver(Backend::kCuda, run_case, options);
   s->update_output_fields();  // sorts (and builds the list)
   run.bytes_per_particle = (free_before - bench::gpu_free_bytes()) / double(c.particles.size());
   const long sorts_before = bench::gpu_sort_count(*s);

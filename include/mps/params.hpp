@@ -35,6 +35,9 @@ struct PhysicsParams {
   // Buckets are (largest radius) * (1 + bucket_skin) wide and rebuilt once per step;
   // the CFL limit keeps every move within the step inside the skin.
   double bucket_skin = 0.1;
+  // False when the case leaves time.bucket_skin out: the engine may then choose its own
+  // (src/solver/engine_table.hpp: the GPU list engine rebuilds less often with more).
+  bool bucket_skin_given = false;
   Vec3d domain_min = {0, 0, 0};  // particles leaving this box become inactive
   Vec3d domain_max = {0, 0, 0};
 };

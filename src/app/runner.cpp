@@ -26,6 +26,7 @@
 #include "mps/cuda_backend.hpp"
 #include "mps/io.hpp"
 #include "neighbour/bucket_grid.hpp"
+#include "solver/engine_table.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -692,7 +693,11 @@ int run_case(const RunOptions& opt, World& w) {
   const auto run_start = Clock::now();
   Inputs in;
   const Backend backend = resolve_backend(opt.backend);
-  if (!agree(w, attempt([&] { in = load_inputs(opt); }))) return 2;
+  if (!agree(w, attempt([&] {
+               in = load_inputs(opt);
+               in.c.physics = physics_for(backend, opt.solver, in.c.physics);
+             })))
+    return 2;
   const Case& c = in.c;
   const fs::path out = output_folder(opt, c);
   if (!agree(w, w.root() ? prepare_output(opt, out) : "")) return 2;
@@ -769,7 +774,8 @@ std::string run_summary(const Case& c, const ParticleSet& p, const Solver& s) {
     << to_string(c.physics.scheme) << "\n"
     << "particles " << p.size() << ": " << p.count(kFluid) << " fluid, " << p.count(kWall)
     << " wall, " << p.count(kDummy) << " dummy\n"
-    << "buckets   " << s.grid().describe() << "\n"
+    << "buckets   " << s.grid().describe() << " (skin " << c.physics.bucket_skin
+    << (c.physics.bucket_skin_given ? "" : ", the engine's default") << ")\n"
     << "radii     density " << k.re_density << " m, gradient " << k.re_gradient << " m, laplacian "
     << k.re_laplacian << " m\n"
     << "n0        density " << k.n0_density << ", gradient " << k.n0_gradient << ", laplacian "

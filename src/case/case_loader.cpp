@@ -303,6 +303,7 @@ void read_time(const CaseReader& r, PhysicsParams& p, RunParams& run) {
   p.acoustic = r.number({"time", "acoustic"}, kUnitExcludingZero, 0.2);
   p.dt_max = r.number({"time", "dt_max"}, kPositive, 1e-3);
   p.bucket_skin = r.number({"time", "bucket_skin"}, kUnitClosed, 0.1);
+  p.bucket_skin_given = r.find({"time", "bucket_skin"}) != nullptr;
   run.output_interval = r.number({"output", "interval"}, kPositive, 0.02);
 }
 

@@ -11,6 +11,12 @@ const EngineEntry& find_engine(Backend backend, const std::string& name) {
                            " engine '" + name + "' (" + engine_names(backend) + ")");
 }
 
+PhysicsParams physics_for(Backend backend, const SolverOptions& options, PhysicsParams physics) {
+  const EngineEntry& e = find_engine(backend, options.engine);
+  if (!physics.bucket_skin_given && e.bucket_skin > 0) physics.bucket_skin = e.bucket_skin;
+  return physics;
+}
+
 std::string engine_names(Backend backend) {
   std::string names;
   for (const EngineEntry& e : kEngines) {

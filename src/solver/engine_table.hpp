@@ -27,34 +27,43 @@ struct EngineEntry {
   int list_batch;     // list engine: entries loaded before use
   bool list_compact;  // list engine: 16-bit offsets where every offset fits
   bool is_default;    // the backend's default: the fastest measured (profiling/RESULTS.md)
+  // The bucket skin the engine runs best with where the case sets none (0: the case's
+  // default). The list engine keeps its lists until a pair could have closed the skin:
+  // over the full 1 s dam break on an H100, 0.3 took 5.64 s against 7.32 s at 0.1
+  // (3,742 rebuilds against 14,321; sweep 0.1-0.6 in profiling/RESULTS.md).
+  double bucket_skin;
   const char* summary;
 };
 
 inline constexpr EngineEntry kEngines[] = {
-    {"list", Backend::kCuda, Engine::kList, 128, 4, true, true,
+    {"list", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.3,
      "Verlet list, 4 entries loaded at a time, 16-bit offsets"},
-    {"thread", Backend::kCuda, Engine::kThread, 128, 0, false, false,
+    {"thread", Backend::kCuda, Engine::kThread, 128, 0, false, false, 0,
      "thread per particle over the 9 rows of its 27 buckets"},
-    {"warp", Backend::kCuda, Engine::kWarp, 128, 0, false, false,
+    {"warp", Backend::kCuda, Engine::kWarp, 128, 0, false, false, 0,
      "warp per bucket, candidates split over lanes"},
-    {"opt2", Backend::kCuda, Engine::kOpt2, 64, 0, false, false,
+    {"opt2", Backend::kCuda, Engine::kOpt2, 64, 0, false, false, 0,
      "paper opt 2: block per bucket, 27 buckets staged in shared memory"},
-    {"opt1", Backend::kCuda, Engine::kOpt1, 64, 0, false, false, "paper opt 1: thread per bucket"},
-    {"list-batch1", Backend::kCuda, Engine::kList, 128, 1, true, false,
+    {"opt1", Backend::kCuda, Engine::kOpt1, 64, 0, false, false, 0,
+     "paper opt 1: thread per bucket"},
+    {"list-batch1", Backend::kCuda, Engine::kList, 128, 1, true, false, 0.3,
      "Verlet list, one entry at a time"},
-    {"list-batch8", Backend::kCuda, Engine::kList, 128, 8, true, false,
+    {"list-batch8", Backend::kCuda, Engine::kList, 128, 8, true, false, 0.3,
      "Verlet list, 8 entries loaded at a time"},
-    {"list-wide", Backend::kCuda, Engine::kList, 128, 4, false, false,
+    {"list-wide", Backend::kCuda, Engine::kList, 128, 4, false, false, 0.3,
      "Verlet list, 32-bit entries"},
-    {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true,
+    {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density by vectorised candidate rows (other stages as opt1)"},
-    {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false,
+    {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,
      "paper opt 1: thread per bucket, every stage"},
 };
 
 // The backend's engine of that name ("" = its default); throws std::runtime_error
 // naming the engines it has.
 const EngineEntry& find_engine(Backend backend, const std::string& name);
+// The physics a run on that backend and engine uses: the case's, with the engine's bucket
+// skin where the case sets none.
+PhysicsParams physics_for(Backend backend, const SolverOptions& options, PhysicsParams physics);
 // "list (default), thread, warp, ..." for usage and error texts.
 std::string engine_names(Backend backend);
 
