@@ -23,8 +23,9 @@ echo "GPU 1 s of dambreak.toml: $((t1 - t0)) s wall"
 "$BUILD/mpsflow" run cases/dambreak.toml --backend cpu --end-time "$CPU_END" --out "$BUILD/db_cpu" \
   --overwrite --quiet
 echo "CPU to $CPU_END s: $(( $(date +%s) - t1 )) s wall"
-# The experiment's points (EXPERIMENT); without them only CPU and GPU are compared.
-EXPERIMENT=${EXPERIMENT:-../shared/design/data/martin_moyce_1952_surge_front.csv}
+# The experiment's points (EXPERIMENT, default the copy in validation/data); without them
+# only CPU and GPU are compared.
+EXPERIMENT=${EXPERIMENT:-validation/data/martin_moyce_1952_surge_front.csv}
 [ -f "$EXPERIMENT" ] || { echo "no $EXPERIMENT: GPU front not compared with the experiment"; EXPERIMENT=; }
 front "$BUILD/db_gpu" "$OUT/front_gpu.csv" "$EXPERIMENT" "${EXPERIMENT:+$OUT/front_gpu.png}"
 front "$BUILD/db_cpu" "$OUT/front_cpu.csv"

@@ -79,10 +79,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 TEST(DamBreak, SurgeFrontFollowsMartinMoyce) {
-  const std::string data =
-      MPS_SOURCE_DIR "/../shared/design/data/martin_moyce_1952_surge_front.csv";
+  // The experiment's points ship with the project: a missing or empty file is a failure.
+  const std::string data = MPS_SOURCE_DIR "/validation/data/martin_moyce_1952_surge_front.csv";
+  ASSERT_TRUE(std::ifstream(data).good()) << "cannot read the surge-front data " << data;
   std::vector<SurgePoint> experiment = read_surge_data(data);
-  if (experiment.empty()) GTEST_SKIP() << "no surge-front data at " << data;
+  ASSERT_FALSE(experiment.empty()) << "no surge-front points in " << data;
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
   const double a = c.column_width, x0 = c.wall_face_x, g = -c.physics.gravity[2];
   ASSERT_GT(a, 0);
