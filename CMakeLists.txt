@@ -51,6 +51,14 @@ endif()
 # --- HDF5 (C API; serial is enough: ranks gather to one writer) ---------------------
 find_package(HDF5 REQUIRED COMPONENTS C)
 
+# --- toml++ (case files): Debian's libtomlplusplus-dev, used header-only -------------
+# .deps/include is where a machine without the package (the GPU machines) takes a copy
+# of the same headers.
+find_path(MPS_TOMLPLUSPLUS_INCLUDE toml++/toml.h HINTS ${CMAKE_SOURCE_DIR}/.deps/include)
+if(NOT MPS_TOMLPLUSPLUS_INCLUDE)
+  message(FATAL_ERROR "mpsflow: toml++ not found (Debian: apt-get install libtomlplusplus-dev)")
+endif()
+
 # --- MPI ----------------------------------------------------------------------------
 set(MPS_HAVE_MPI OFF)
 if(MPS_ENABLE_MPI)
@@ -81,6 +89,7 @@ file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
      src/physics/*.cpp src/neighbour/*.cpp src/case/*.cpp src/cpu/*.cpp src/io/*.cpp src/solver/*.cpp)
 add_library(mps_core STATIC ${MPS_CORE_SOURCES})
 target_include_directories(mps_core PUBLIC include PRIVATE src)
+target_include_directories(mps_core SYSTEM PRIVATE ${MPS_TOMLPLUSPLUS_INCLUDE})
 # -fno-math-errno lets sqrt vectorise in the SIMD density loop.
 target_compile_options(mps_core PRIVATE ${MPS_WARNINGS} -fno-math-errno
                                         $<$<BOOL:${MPS_NATIVE}>:-march=native>)

@@ -8,7 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake ninja-build g++ git libhdf5-dev libopenmpi-dev openmpi-bin libgtest-dev
-          python3-h5py python3-matplotlib python3-numpy clang-format)
+          python3-h5py python3-matplotlib python3-numpy clang-format
+          libtomlplusplus-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

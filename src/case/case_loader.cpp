@@ -13,13 +13,13 @@
 #include <sstream>
 #include <string_view>
 
+#include "case/case_document.hpp"
 #include "case/generator.hpp"
-#include "case/toml_lite.hpp"
 
 namespace mps {
 namespace {
 
-using toml::Value;
+using casefile::Value;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kMaxParticleIndex = static_cast<double>(std::numeric_limits<std::int32_t>::max());
@@ -95,7 +95,7 @@ constexpr Range kAtLeastOne{1, true, kInf, false};
 // came from and its dotted key.
 class CaseReader {
  public:
-  explicit CaseReader(const toml::Document& doc) : doc_(doc) {}
+  explicit CaseReader(const casefile::Document& doc) : doc_(doc) {}
 
   const Value* find(Key k) const {
     const auto section = doc_.sections.find(k.section);
@@ -189,11 +189,11 @@ class CaseReader {
   void expect_kind(Key k, const Value& v, Value::Kind kind) const {
     if (v.kind == kind) return;
     fail(k, v,
-         std::string("must be ") + toml::kind_name(kind) + " (got " + toml::kind_name(v.kind) +
-             ": " + v.text + ")");
+         std::string("must be ") + casefile::kind_name(kind) + " (got " +
+             casefile::kind_name(v.kind) + ": " + v.text + ")");
   }
 
-  const toml::Document& doc_;
+  const casefile::Document& doc_;
 };
 
 const char* axis_name(int axis) {
@@ -216,7 +216,7 @@ bool is_bare_key(std::string_view s) {
 }
 
 // "section.key=value" replaces or adds that key; its errors point at the --set.
-void apply_override(toml::Document& doc, const std::string& setting) {
+void apply_override(casefile::Document& doc, const std::string& setting) {
   const std::string origin = "--set '" + setting + "'";
   const std::size_t equals = setting.find('=');
   const std::string key = trim(std::string_view(setting).substr(0, equals));
@@ -226,13 +226,13 @@ void apply_override(toml::Document& doc, const std::string& setting) {
       !is_bare_key(std::string_view(key).substr(dot + 1))) {
     throw CaseError(origin + ": expected section.key=value");
   }
-  Value value = toml::parse_value(std::string_view(setting).substr(equals + 1),
-                                  origin + ": key '" + key + "': ", 0);
+  Value value = casefile::parse_value(std::string_view(setting).substr(equals + 1),
+                                      origin + ": key '" + key + "': ", 0);
   value.origin = origin;
   doc.sections[key.substr(0, dot)].values.insert_or_assign(key.substr(dot + 1), std::move(value));
 }
 
-void check_known_keys(const toml::Document& doc, const CaseReader& reader) {
+void check_known_keys(const casefile::Document& doc, const CaseReader& reader) {
   for (const auto& [section_name, section] : doc.sections) {
     const SectionSchema* known = nullptr;
     for (const SectionSchema& s : schema()) {
@@ -469,7 +469,7 @@ std::string text_with_overrides(const std::string& text,
 Case parse_case_limited(const std::string& text, const std::string& path,
                         const std::vector<std::string>& overrides, std::size_t max_particles,
                         Particles particles) {
-  toml::Document doc = toml::parse(text, path);
+  casefile::Document doc = casefile::parse(text, path);
   for (const std::string& setting : overrides) apply_override(doc, setting);
   const CaseReader r(doc);
   check_known_keys(doc, r);

@@ -1,4 +1,4 @@
-// Case files: the TOML subset, key validation, overrides and particle generation.
+// Case files: TOML through toml++, key validation, overrides and particle generation.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -294,10 +294,12 @@ TEST(CaseErrors, UnterminatedStringAndArray) {
 }
 
 TEST(CaseErrors, BadNumberAndJunk) {
-  expect_case_error(replace_line(kMinimal, 9, "sound_speed = 1.0.0"),
-                    {"mini.toml:9:", "'physics.sound_speed'", "bad number '1.0.0'"});
-  expect_case_error(replace_line(kMinimal, 9, "sound_speed = 10 m/s"),
-                    {"mini.toml:9:", "'physics.sound_speed'", "unexpected text after value"});
+  expect_case_error(
+      replace_line(kMinimal, 9, "sound_speed = 1.0.0"),
+      {"mini.toml:9:", "'physics.sound_speed'", "Error while parsing floating-point"});
+  expect_case_error(
+      replace_line(kMinimal, 9, "sound_speed = 10 m/s"),
+      {"mini.toml:9:", "'physics.sound_speed'", "expected a comment or whitespace, saw 'm'"});
   expect_case_error(replace_line(kMinimal, 4, "what is this"), {"mini.toml:4:", "'='"});
 }
 

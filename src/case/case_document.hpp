@@ -1,7 +1,8 @@
-// A small TOML subset for case files: [section] tables of `key = value` lines, where a
-// value is a number, a bool, a "string" or a one-line array of numbers. Comments start
-// with '#'. Every value keeps the line it came from, so that the loader can say where a
-// bad value is.
+// A case file as the loader reads it: TOML (parsed by toml++, Debian's
+// libtomlplusplus-dev) whose top level holds [section] tables of `key = value`, where a
+// value is a number, a bool, a "string" or an array of numbers. Every value keeps the
+// line it came from and its text as written, so that the loader can say where a bad
+// value is and what it was.
 #pragma once
 
 #include <map>
@@ -9,7 +10,7 @@
 #include <string_view>
 #include <vector>
 
-namespace mps::toml {
+namespace mps::casefile {
 
 struct Value {
   enum class Kind { kNumber, kBool, kString, kArray };
@@ -35,15 +36,16 @@ struct Document {
   std::map<std::string, Section> sections;
 };
 
-// Parses a whole file. Throws CaseError "PATH:LINE: reason" on a syntax error,
-// a duplicate section or a duplicate key.
+// Parses a whole file. Throws CaseError "PATH:LINE: key 'section.key': reason" (the key
+// where the line has one) on a TOML syntax error, a duplicate section or key, a value
+// outside a section, or a value that is not a number, bool, string or array of numbers.
 Document parse(std::string_view text, const std::string& path);
 
-// Parses one value (the right-hand side of `key = value`). Errors throw CaseError
-// whose message is error_prefix followed by the reason.
+// Parses one value (the right-hand side of `key = value`, as in --set). Errors throw
+// CaseError whose message is error_prefix followed by the reason.
 Value parse_value(std::string_view text, const std::string& error_prefix, int line);
 
 // Human-readable name of a value kind ("number", "string", ...).
 const char* kind_name(Value::Kind kind);
 
-}  // namespace mps::toml
+}  // namespace mps::casefile
