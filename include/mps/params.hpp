@@ -3,6 +3,7 @@
 
 #include <array>
 #include <string>
+#include <vector>
 
 namespace mps {
 
@@ -42,10 +43,26 @@ struct PhysicsParams {
   Vec3d domain_max = {0, 0, 0};
 };
 
+// A probe of the case ([[probe]]), sampled into OUT/probes.csv (src/app/probes.hpp).
+struct ProbeSpec {
+  enum class Kind {
+    kPressure,  // kernel-weighted fluid pressure around a point [Pa]
+    kGauge,     // free-surface elevation at a horizontal position [m]
+    kEnergy,    // kinetic energy of the fluid [J] (2D: per metre of depth)
+  };
+  std::string name;
+  Kind kind = Kind::kPressure;
+  Vec3d position = {0, 0, 0};  // pressure: the point; gauge: x (2D) or x, y (3D)
+  double radius = 0;           // [m] the particles that count
+  int line = 0;                // where the case file declares it
+};
+
 struct RunParams {
   double end_time = 1.0;          // [s]
   double output_interval = 0.02;  // [s] of physical time between snapshots
   long max_steps = -1;            // < 0: no limit
+  double probe_interval = 0;      // [s] between probe samples
+  std::vector<ProbeSpec> probes;
 };
 
 inline const char* to_string(Scheme s) {

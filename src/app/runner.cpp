@@ -21,6 +21,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "app/probes.hpp"
 #include "app/world.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
@@ -58,7 +59,8 @@ Backend resolve_backend(BackendChoice choice) {
 
 bool is_run_file(const std::string& name) {
   return name.rfind("snap_", 0) == 0 || name.rfind("checkpoint_", 0) == 0 ||
-         name == "particles.xmf" || name == "run.log" || name == "last_good.h5";
+         name == "particles.xmf" || name == "run.log" || name == "last_good.h5" ||
+         name == "probes.csv";
 }
 
 bool has_run_output(const fs::path& dir) {
@@ -377,6 +379,7 @@ struct StepTimes {
 };
 
 struct RunResult {
+  std::string probes;  // the last probe values
   long steps = 0, now_at = 0;
   double time = 0, wall = 0, exchange = 0;
   StepTimes times;
@@ -396,6 +399,7 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
       << "\noutput    " << r.times.output_seconds << " s for snapshots and checkpoints"
       << "\nsolution  " << r.times.to_last_output
       << " s from the start to the last output on disk\n";
+  if (!r.probes.empty()) log << "probes    at the end: " << r.probes << " (probes.csv)\n";
   if (ranks > 1) {
     const double steps = double(std::max(1L, r.steps));
     log << "halo      " << r.exchange / steps * 1e3
@@ -488,12 +492,17 @@ class Run {
     writer_ = std::make_unique<SnapshotWriter>(out.string(), c.physics.dim, rs.snapshots);
     checkpoints_ = std::make_unique<CheckpointKeeper>(out);
     background_ = std::make_unique<BackgroundWriter>(*writer_);
+    if (!c.run.probes.empty())
+      probes_ = std::make_unique<ProbeRecorder>((out / "probes.csv").string(), c.run.probes,
+                                                c.physics, !opt.restart.empty());
   }
 
   // Returns the exit code; outcome() describes how the run ended. good: the state a
   // fault falls back to until the first snapshot (the restart's checkpoint).
   int run(bool fresh, const ParticleSet& good) {
     int code = 0;
+    const double interval = c_.run.probe_interval;
+    next_probe_ = fresh ? 0.0 : (std::floor(s_.time() / interval + 1e-9) + 1) * interval;
     if (fresh) {
       code = snapshot();
       rs_.next_output = c_.run.output_interval;
@@ -501,6 +510,7 @@ class Run {
     } else {
       remember_good(std::make_shared<const ParticleSet>(good));
     }
+    if (code == 0) sample_probes(1e-9 * c_.run.end_time);
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     long last_snapshot_step = s_.step_count();
@@ -520,6 +530,7 @@ class Run {
         while (rs_.next_output <= s_.time() + eps) rs_.next_output += c_.run.output_interval;
         remember_good(last_output_);
       }
+      if (code == 0) sample_probes(eps);
       if (code == 0) code = checkpoint_and_signals();
       progress_.maybe_print(s_, false);
     }
@@ -529,6 +540,7 @@ class Run {
     return finish_output(code);
   }
   const std::string& outcome() const { return outcome_; }
+  std::string probe_values() const { return probes_ ? probes_->last_values() : ""; }
   int snapshots() const { return rs_.snapshots; }
   StepTimes& times() { return times_; }
   const std::vector<std::string>& rebalances() const { return rebalances_; }
@@ -567,6 +579,13 @@ class Run {
     }
     ++rs_.snapshots;
     return 0;
+  }
+  // Collective, when the probes are due: rank 0 samples them on every particle.
+  void sample_probes(double eps) {
+    if (c_.run.probes.empty() || s_.time() < next_probe_ - eps) return;
+    const ParticleSet& all = part_.gather_output(s_);
+    if (probes_) probes_->sample(s_.time(), all);
+    while (next_probe_ <= s_.time() + eps) next_probe_ += c_.run.probe_interval;
   }
   // Collective: waits for the last snapshot on disk; 2 on every rank when it failed.
   int finish_output(int code) {
@@ -653,7 +672,9 @@ class Run {
   Progress progress_;
   Clock::time_point last_checkpoint_ = Clock::now();
   long checkpoint_step_ = -1;
-  std::unique_ptr<BackgroundWriter> background_;       // rank 0
+  std::unique_ptr<BackgroundWriter> background_;  // rank 0
+  std::unique_ptr<ProbeRecorder> probes_;         // rank 0
+  double next_probe_ = 0;
   std::shared_ptr<const ParticleSet> last_output_;     // what the last snapshot wrote
   std::shared_ptr<const ParticleSet> good_particles_;  // rank 0
   CheckpointState good_state_;
@@ -739,6 +760,7 @@ int run_case(const RunOptions& opt, World& w) {
     r.times = std::move(run->times());
     r.times.rebuilds = s.rebuild_count() - rebuilds_before;
     r.outcome = run->outcome();
+    r.probes = run->probe_values();
     r.rebalances = run->rebalances();
     snapshots = run->snapshots();
   });
@@ -782,6 +804,12 @@ std::string run_summary(const Case& c, const ParticleSet& p, const Solver& s) {
     << k.n0_laplacian << "; lambda0 " << k.lambda0 << " m^2\n"
     << "c         " << k.c << " m/s, dt " << s.dt() << " s ("
     << (c.physics.dt_fixed > 0 ? "fixed" : "adaptive") << ")\n";
+  if (!c.run.probes.empty()) {
+    o << "probes    " << c.run.probes.size() << " every " << c.run.probe_interval
+      << " s into probes.csv:";
+    for (const ProbeSpec& probe : c.run.probes) o << " " << probe_column(probe);
+    o << "\n";
+  }
   return o.str();
 }
 

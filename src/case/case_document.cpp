@@ -172,22 +172,27 @@ Document parse(std::string_view text, const std::string& path) {
   doc.path = path;
   for (const auto& [name, node] : root) {
     const std::string section_name(name.str());
-    const toml::table* table = node.as_table();
-    if (table == nullptr) {
-      const std::string kind = node.is_array_of_tables() ? "an array of tables [[" : "a key ";
-      throw CaseError(c.where(node.source()) + "key '" + section_name + "': " +
-                      (node.is_array_of_tables()
-                           ? "arrays of tables ([[" + section_name + "]]) are not case sections"
-                           : "a value outside a [section]"));
-    }
-    Section& section = doc.sections[section_name];
-    section.line = int(table->source().begin.line);
-    for (const auto& [key, value] : *table) {
-      const std::string dotted = section_name + "." + std::string(key.str());
-      if (value.is_table())
-        throw CaseError(c.where(value.source()) + "unknown section [" + dotted + "]");
-      section.values.emplace(std::string(key.str()),
-                             c.value(value, c.where_key(value.source(), dotted)));
+    const auto read_section = [&](const toml::table& table, const std::string& label) {
+      Section section;
+      section.line = int(table.source().begin.line);
+      for (const auto& [key, value] : table) {
+        const std::string dotted = label + "." + std::string(key.str());
+        if (value.is_table())
+          throw CaseError(c.where(value.source()) + "unknown section [" + dotted + "]");
+        section.values.emplace(std::string(key.str()),
+                               c.value(value, c.where_key(value.source(), dotted)));
+      }
+      return section;
+    };
+    if (const toml::table* table = node.as_table()) {
+      doc.sections[section_name] = read_section(*table, section_name);
+    } else if (node.is_array_of_tables()) {
+      std::vector<Section>& items = doc.arrays[section_name];
+      for (const toml::node& item : *node.as_array())
+        items.push_back(read_section(*item.as_table(), section_name));
+    } else {
+      throw CaseError(c.where(node.source()) + "key '" + section_name +
+                      "': a value outside a [section]");
     }
   }
   return doc;

@@ -34,6 +34,8 @@ struct Section {
 struct Document {
   std::string path;
   std::map<std::string, Section> sections;
+  // [[name]] arrays of tables (any number of objects of one kind), in file order.
+  std::map<std::string, std::vector<Section>> arrays;
 };
 
 // Parses a whole file. Throws CaseError "PATH:LINE: key 'section.key': reason" (the key

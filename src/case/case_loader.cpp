@@ -50,7 +50,7 @@ const std::vector<SectionSchema>& schema() {
        {"density", "viscosity", "sound_speed", "gravity", "radius_density", "radius_gradient",
         "radius_laplacian", "clip_negative_pressure", "restitution", "collision_distance"}},
       {"time", {"end", "dt", "cfl", "acoustic", "dt_max", "bucket_skin"}},
-      {"output", {"interval"}},
+      {"output", {"interval", "probe_interval"}},
       {"tank", {"interior", "wall_layers", "dummy_layers"}},
       {"fluid", {"origin", "size", "velocity"}},
       {"domain", {"min", "max"}},
@@ -305,6 +305,55 @@ void read_time(const CaseReader& r, PhysicsParams& p, RunParams& run) {
   p.bucket_skin = r.number({"time", "bucket_skin"}, kUnitClosed, 0.1);
   p.bucket_skin_given = r.find({"time", "bucket_skin"}) != nullptr;
   run.output_interval = r.number({"output", "interval"}, kPositive, 0.02);
+  run.probe_interval = r.number({"output", "probe_interval"}, kPositive, run.output_interval / 10);
+}
+
+// [[probe]] tables: each read through a reader of its own, so that its errors name its
+// lines and keys as any section's do.
+std::vector<ProbeSpec> read_probes(const casefile::Document& doc, const PhysicsParams& p) {
+  for (const auto& [name, items] : doc.arrays)
+    if (name != "probe")
+      throw CaseError(doc.path + ":" + std::to_string(items.front().line) + ": unknown [[" + name +
+                      "]] (arrays of tables: [[probe]])");
+  std::vector<ProbeSpec> probes;
+  const auto found = doc.arrays.find("probe");
+  if (found == doc.arrays.end()) return probes;
+  for (const casefile::Section& item : found->second) {
+    casefile::Document one;
+    one.path = doc.path;
+    one.sections["probe"] = item;
+    const CaseReader r(one);
+    for (const auto& [key, value] : item.values)
+      if (key != "name" && key != "kind" && key != "position" && key != "radius")
+        r.fail({"probe", "name"}, value, "unknown key '" + key + "' of a [[probe]]");
+    ProbeSpec s;
+    s.line = item.line;
+    s.name = r.string({"probe", "name"});
+    const std::string kind = r.string({"probe", "kind"});
+    const int horizontal = p.dim - 1;
+    if (kind == "pressure") {
+      s.kind = ProbeSpec::Kind::kPressure;
+      s.position = r.vector({"probe", "position"}, p.dim, kAnyNumber);
+      s.radius = r.number({"probe", "radius"}, kPositive, p.re_density * p.l0);
+    } else if (kind == "gauge") {
+      s.kind = ProbeSpec::Kind::kGauge;
+      s.position = r.vector({"probe", "position"}, horizontal, kAnyNumber);
+      s.radius = r.number({"probe", "radius"}, kPositive, 1.5 * p.l0);
+    } else if (kind == "energy") {
+      s.kind = ProbeSpec::Kind::kEnergy;
+    } else {
+      r.fail({"probe", "kind"}, *r.find({"probe", "kind"}),
+             "must be \"pressure\", \"gauge\" or \"energy\" (got \"" + kind + "\")");
+    }
+    for (const ProbeSpec& other : probes)
+      if (other.name == s.name)
+        r.fail({"probe", "name"}, *r.find({"probe", "name"}),
+               "probe name \"" + s.name + "\" is also used at line " + std::to_string(other.line));
+    if (s.name.find_first_of(",\"\n") != std::string::npos)
+      r.fail({"probe", "name"}, *r.find({"probe", "name"}), "no commas or quotes in a probe name");
+    probes.push_back(std::move(s));
+  }
+  return probes;
 }
 
 double physical_memory_bytes() {
@@ -481,6 +530,7 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   c.physics.dim = read_dim(r);
   read_physics(r, c.physics);
   read_time(r, c.physics, c.run);
+  c.run.probes = read_probes(doc, c.physics);
 
   const TankLattice tank = read_tank(r, c.physics, max_particles);
   check_particle_budget(r, count_particles(tank).total(), max_particles);

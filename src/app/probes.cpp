@@ -1,0 +1,123 @@
+#include "app/probes.hpp"
+
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "mps/io.hpp"
+
+namespace mps {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The vertical axis: y in 2D, z in 3D.
+double vertical(const Vec3& r, int dim) {
+  return dim == 2 ? double(r.y) : double(r.z);
+}
+
+// p = sum_j w_j P_j / sum_j w_j over fluid j with r_j < R, w = 1 - r/R: a weighted
+// mean that the particles nearest the point dominate and that is exact for a pressure
+// linear in space where the particles lie symmetrically around the point.
+double pressure_at(const ProbeSpec& s, const ParticleSet& p, int dim) {
+  double sum_w = 0, sum_wp = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    const double dx = p.position[i].x - s.position[0], dy = p.position[i].y - s.position[1];
+    const double dz = dim == 3 ? p.position[i].z - s.position[2] : 0.0;
+    const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (r >= s.radius) continue;
+    const double w = 1 - r / s.radius;
+    sum_w += w;
+    sum_wp += w * double(p.pressure[i]);
+  }
+  return sum_w > 0 ? sum_wp / sum_w : kNaN;
+}
+
+// The highest fluid particle within R of the gauge's vertical line, plus half a spacing
+// (the particle's own extent): the free surface there.
+double surface_at(const ProbeSpec& s, const ParticleSet& p, int dim, double l0) {
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] != kFluid) continue;
+    const double dx = p.position[i].x - s.position[0];
+    const double dy = dim == 3 ? p.position[i].y - s.position[1] : 0.0;
+    if (dx * dx + dy * dy >= s.radius * s.radius) continue;
+    top = std::max(top, vertical(p.position[i], dim));
+  }
+  return std::isfinite(top) ? top + 0.5 * l0 : kNaN;
+}
+
+// E = sum_fluid m |u|^2 / 2 with m = rho l0^dim.
+double kinetic_energy(const ParticleSet& p, int dim, double rho, double l0) {
+  double sum = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.type[i] == kFluid) sum += double(norm2(p.velocity[i]));
+  return 0.5 * rho * std::pow(l0, dim) * sum;
+}
+
+const char* unit(ProbeSpec::Kind k) {
+  switch (k) {
+    case ProbeSpec::Kind::kPressure:
+      return "Pa";
+    case ProbeSpec::Kind::kGauge:
+      return "m";
+    case ProbeSpec::Kind::kEnergy:
+      break;
+  }
+  return "J";
+}
+
+}  // namespace
+
+double probe_value(const ProbeSpec& probe, const ParticleSet& p, const PhysicsParams& physics,
+                   double rho) {
+  switch (probe.kind) {
+    case ProbeSpec::Kind::kPressure:
+      return pressure_at(probe, p, physics.dim);
+    case ProbeSpec::Kind::kGauge:
+      return surface_at(probe, p, physics.dim, physics.l0);
+    case ProbeSpec::Kind::kEnergy:
+      break;
+  }
+  return kinetic_energy(p, physics.dim, rho, physics.l0);
+}
+
+std::string probe_column(const ProbeSpec& probe) {
+  return probe.name + " [" + unit(probe.kind) + "]";
+}
+
+ProbeRecorder::ProbeRecorder(const std::string& path, const std::vector<ProbeSpec>& probes,
+                             const PhysicsParams& physics, bool append)
+    : probes_(probes), physics_(physics) {
+  const bool had_rows = append && std::ifstream(path).good();
+  out_.open(path, append ? std::ios::app : std::ios::trunc);
+  if (!out_) throw IoError("probes '" + path + "': cannot write");
+  out_ << std::setprecision(9);
+  if (had_rows) return;
+  out_ << "time [s]";
+  for (const ProbeSpec& s : probes_) out_ << "," << probe_column(s);
+  out_ << "\n";
+}
+
+void ProbeRecorder::sample(double time, const ParticleSet& all) {
+  last_.clear();
+  out_ << time;
+  for (const ProbeSpec& s : probes_) {
+    last_.push_back(probe_value(s, all, physics_, physics_.rho));
+    out_ << ",";
+    if (std::isfinite(last_.back())) out_ << last_.back();
+  }
+  out_ << "\n" << std::flush;
+  if (!out_) throw IoError("probes: cannot write");
+}
+
+std::string ProbeRecorder::last_values() const {
+  std::ostringstream o;
+  for (std::size_t k = 0; k < last_.size(); ++k)
+    o << (k ? ", " : "") << probes_[k].name << " " << last_[k] << " " << unit(probes_[k].kind);
+  return o.str();
+}
+
+}  // namespace mps
