@@ -564,7 +564,7 @@ class Run {
   // when rank 0 could not write the previous snapshot.
   int snapshot() {
     const OutputTimer timer(*this);
-    const ParticleSet& all = part_.gather_output(s_);
+    const ParticleSet& all = gathered();
     std::string error;
     if (w_.root()) {
       error = background_->wait();
@@ -580,10 +580,19 @@ class Run {
     ++rs_.snapshots;
     return 0;
   }
+  // Collective: every particle on rank 0 at the current step, gathered once per step
+  // however many outputs (snapshot, probes, checkpoint, fault) read it.
+  const ParticleSet& gathered() {
+    if (gathered_step_ != s_.step_count()) {
+      gathered_ = &part_.gather_output(s_);
+      gathered_step_ = s_.step_count();
+    }
+    return *gathered_;
+  }
   // Collective, when the probes are due: rank 0 samples them on every particle.
   void sample_probes(double eps) {
     if (c_.run.probes.empty() || s_.time() < next_probe_ - eps) return;
-    const ParticleSet& all = part_.gather_output(s_);
+    const ParticleSet& all = gathered();
     if (probes_) probes_->sample(s_.time(), all);
     while (next_probe_ <= s_.time() + eps) next_probe_ += c_.run.probe_interval;
   }
@@ -606,7 +615,7 @@ class Run {
   // lists on every backend, as a restart from this file does, so both continue alike.
   int checkpoint() {
     const OutputTimer timer(*this);
-    const ParticleSet& all = part_.gather_output(s_);
+    const ParticleSet& all = gathered();
     std::string error;
     if (w_.root())
       error = attempt([&] { checkpoints_->write(all, make_checkpoint_state(s_, c_, rs_)); });
@@ -642,7 +651,7 @@ class Run {
   int check_fault() {
     const double speed = s_.last_max_speed();
     if (std::isfinite(speed) && speed <= c_.physics.sound_speed) return 0;
-    const ParticleSet& now = part_.gather_output(s_);
+    const ParticleSet& now = gathered();
     const std::string why = describe_fault(now, s_, speed);
     outcome_ = "fault: " + why;
     if (!w_.root()) return 3;
@@ -674,6 +683,8 @@ class Run {
   long checkpoint_step_ = -1;
   std::unique_ptr<BackgroundWriter> background_;  // rank 0
   std::unique_ptr<ProbeRecorder> probes_;         // rank 0
+  const ParticleSet* gathered_ = nullptr;         // gathered() at gathered_step_
+  long gathered_step_ = -1;
   double next_probe_ = 0;
   std::shared_ptr<const ParticleSet> last_output_;     // what the last snapshot wrote
   std::shared_ptr<const ParticleSet> good_particles_;  // rank 0

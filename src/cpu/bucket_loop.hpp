@@ -2,6 +2,10 @@
 // OpenMP over loop-1 (target buckets) and the schedule chosen at run time.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+
+#include "physics/particle_update.hpp"
 #include "physics/particle_view.hpp"
 
 namespace mps {
@@ -32,6 +36,15 @@ template <class Fn>
 void for_each_particle(int n, Fn&& fn) {
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < n; ++i) fn(i);
+}
+
+// Largest fluid speed of a host state; fluid_speed2 maps non-finite states to +inf,
+// which the reduction keeps.
+inline real max_fluid_speed(const ParticleView& p) {
+  real max2 = 0;
+#pragma omp parallel for reduction(max : max2) schedule(static)
+  for (int i = 0; i < p.n; ++i) max2 = std::max(max2, fluid_speed2(p, i));
+  return std::sqrt(max2);
 }
 
 }  // namespace mps

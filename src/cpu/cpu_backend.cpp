@@ -107,12 +107,7 @@ class CpuBackend final : public StepBackend {
     for_each_particle(p.n, [&](int i) { correct(p, i, real(dt), g); });
   }
   real max_fluid_speed() override {
-    const ParticleView p = view();
-    real max2 = 0;
-#pragma omp parallel for reduction(max : max2) schedule(static)
-    for (int i = 0; i < p.n; ++i) max2 = std::max(max2, fluid_speed2(p, i));
-    // fluid_speed2 maps non-finite states to +inf, which the reduction keeps
-    return std::sqrt(max2);
+    return mps::max_fluid_speed(view());
   }
   long active_count() const override {
     return active_;

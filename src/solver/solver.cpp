@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cpu/bucket_loop.hpp"
 #include "neighbour/bucket_grid.hpp"
 #include "physics/lattice.hpp"
 #include "physics/particle_update.hpp"
@@ -12,17 +13,14 @@
 namespace mps {
 namespace {
 
-// Largest fluid speed of a host state, as the backends reduce it after each step.
-real max_fluid_speed(ParticleSet& p) {
+// The host state's view for the initial speed (the backend does not exist yet).
+ParticleView speed_view(ParticleSet& p) {
   ParticleView v;
   v.pos = p.position.data();
   v.vel = p.velocity.data();
   v.type = p.type.data();
   v.n = static_cast<int>(p.size());
-  real max2 = 0;
-#pragma omp parallel for reduction(max : max2) schedule(static)
-  for (int i = 0; i < v.n; ++i) max2 = std::max(max2, fluid_speed2(v, i));
-  return std::sqrt(max2);
+  return v;
 }
 
 }  // namespace
@@ -44,7 +42,7 @@ Solver::Solver(BackendFactory make_backend, const PhysicsParams& params, Particl
       time_(start.time),
       step_(start.step),
       dt_(start.dt) {
-  if (!(dt_ > 0)) dt_ = next_dt(max_fluid_speed(particles));
+  if (!(dt_ > 0)) dt_ = next_dt(max_fluid_speed(speed_view(particles)));
   backend_ = make_backend(StepContext{params_, k_, *grid_}, std::move(particles), options);
 }
 
