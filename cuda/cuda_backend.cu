@@ -85,6 +85,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
     : k_(context.k),
       grid_(context.grid),
       scheme_(context.params.scheme),
+      gradient_form_(context.params.gradient_form),
       cfg_(engine_config(options)),
       use_graphs_(options.cuda_graphs),
       host_(std::move(particles)),
@@ -193,6 +194,7 @@ StageArgs CudaBackend::args() {
   a.g = search_.buckets(n());
   a.cfg = cfg_;
   a.scheme = scheme_;
+  a.gradient_form = gradient_form_;
   a.stream = stream_;
   return a;
 }

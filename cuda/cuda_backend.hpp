@@ -74,6 +74,7 @@ class CudaBackend final : public StepBackend {
   const StageConstants& k_;
   const BucketGrid& grid_;
   Scheme scheme_;
+  GradientForm gradient_form_;
   cudaStream_t stream_ = nullptr;
   EngineConfig cfg_;
   bool use_graphs_ = true;

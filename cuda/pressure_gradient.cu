@@ -5,10 +5,9 @@
 namespace mps::cuda {
 
 void launch_pressure_gradient(const StageArgs& a) {
-  if (a.scheme == Scheme::kPFlow)
-    launch_engine(PFlowGradientTerm{a.p, a.k}, a.g, a.cfg, a.stream, "pressure gradient");
-  else
-    launch_engine(TextbookGradientTerm{a.p, a.k}, a.g, a.cfg, a.stream, "pressure gradient");
+  with_gradient_term(a.scheme, a.gradient_form, a.p, a.k, [&](auto term) {
+    launch_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
+  });
 }
 
 namespace {

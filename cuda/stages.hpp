@@ -18,6 +18,7 @@ struct StageArgs {
   DeviceBuckets g;
   EngineConfig cfg;
   Scheme scheme = Scheme::kPFlow;
+  GradientForm gradient_form = GradientForm::kSum;
   cudaStream_t stream = nullptr;
 };
 

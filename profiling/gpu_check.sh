@@ -5,7 +5,11 @@
 # baseline: builds .baseline (an export of an older commit, `git archive C | tar -x -C
 # .baseline`) into .baseline/build, for the same run's baseline; tts: time to solution
 # (profiling/time_to_solution.sh; BUILDS, ENGINES, SKINS, CASES, TTS_REPEATS pass through).
-#   usage: profiling/gpu_check.sh [all|build|baseline|test|tts|mpi|sanitize|bench|scale|ncu]...
+# validate: the validation suite's GPU runs (validation/run.py --runs-only; the checks
+# whose data are probes: the surge front and the P1 pressure), for each option set in
+# VALIDATE_SETS (";"-separated, each a space-separated --set list; "default" for none),
+# with their probes.csv and run.log packed into $OUT/validation.tar.gz for --reuse here.
+#   usage: profiling/gpu_check.sh [all|build|baseline|test|validate|tts|mpi|sanitize|bench|scale|ncu]...
 #   (default: all, every step)
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -35,6 +39,20 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
   fi
   if want test; then
     run ctest --test-dir "$BUILD" -L gpu --output-on-failure -j 1
+  fi
+  if want validate; then
+    IFS=';' read -r -a sets <<< "${VALIDATE_SETS:-default}"
+    for set in "${sets[@]}"; do
+      name=$(echo "$set" | tr -c 'A-Za-z0-9\n' '_' | cut -c1-60)
+      args=()
+      [ "$set" != default ] && for s in $set; do args+=(--set "$s"); done
+      run env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
+        --only surge_front wall_pressure_2d --mpsflow "$BUILD/mpsflow" \
+        --work "$BUILD/validation/$name" "${args[@]}"
+    done
+    out_abs=$(cd "$OUT" && pwd)
+    (cd "$BUILD" && find validation -name 'snap_*.h5' -delete && \
+      tar czf "$out_abs/validation.tar.gz" validation) || status=1
   fi
   if want tts; then
     run env BUILDS="${BUILDS:-$BUILD}" profiling/time_to_solution.sh "${TTS_REPEATS:-1}"

@@ -9,7 +9,7 @@ build=${1:-build}
 out=${2:-${OUT:-profiling}}
 mkdir -p "$out"
 for pair in "thread_density:thread_kernel<mps::NumberDensityTerm" \
-  "list_density:list_kernel<.*NumberDensityTerm" "list_gradient:list_kernel<.*PFlowGradientTerm" \
+  "list_density:list_kernel<.*NumberDensityTerm" "list_gradient:list_kernel<.*SumGradientTerm" \
   "list_viscosity:list_kernel<.*ViscosityTerm" "list_build:build_list_kernel" \
   "tile_density:tile_kernel<.*NumberDensityTerm" "bucket_tiles:cut_rows_kernel"; do
   name=${pair%%:*}

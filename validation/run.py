@@ -38,6 +38,9 @@ def parse_args():
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="an override for every run (compare accuracy options)")
     p.add_argument("--report", default=os.path.join(common.ROOT, "docs", "validation.md"))
+    p.add_argument("--runs-only", action="store_true",
+                   help="run the simulations only (no analysis, no report): on a GPU machine "
+                        "without h5py or numpy; then --reuse here with the runs' folders")
     return p.parse_args()
 
 
@@ -80,7 +83,14 @@ def main():
         sys.exit(f"no mpsflow binary at {args.mpsflow} (build it, or pass --mpsflow)")
     ctx = common.Context(args)
     t0 = time.time()
-    sections = [CHECKS[name].run(ctx) for name in CHECKS if not args.only or name in args.only]
+    checks = [CHECKS[name] for name in CHECKS if not args.only or name in args.only]
+    if args.runs_only:
+        for check in checks:
+            for label, case, overrides, end in check.planned(args.quick):
+                ctx.run(label, case, overrides, end_time=end)
+        print(f"[suite] {len(ctx.runs)} runs in {time.time() - t0:.0f} s (no report: --runs-only)")
+        return
+    sections = [check.run(ctx) for check in checks]
     report(args, sections, ctx.runs, time.time() - t0)
 
 

@@ -12,6 +12,16 @@ enum class Scheme {
   kTextbook,  // Koshizuka's textbook: w = re/r - 1, minimum-pressure gradient, collision
 };
 
+// What the pressure gradient sums over each pair (docs/physics.md section 5).
+enum class GradientForm {
+  kSum,      // P_i + P_j: the paper's eq. 7; conserves momentum, but near a free surface
+             // the missing neighbours turn 2 P_i into a push along the surface's normal
+  kMinimum,  // P_j - min P around i: Koshizuka & Oka (1996), the textbook's
+};
+inline GradientForm default_gradient_form(Scheme s) {
+  return s == Scheme::kPFlow ? GradientForm::kSum : GradientForm::kMinimum;
+}
+
 // Pressure of wall and dummy particles (docs/physics.md section 3).
 enum class WallPressure {
   kNumberDensity,  // from their own number density, as fluid; dummies carry 0 (default)
@@ -67,10 +77,12 @@ struct PhysicsParams {
   double sound_speed = 20.0;      // c [m/s]
   Vec3d gravity = {0, 0, -9.81};  // [m/s^2]
   bool clip_negative_pressure = true;
+  GradientForm gradient_form = GradientForm::kSum;  // physics.pressure_gradient
   WallPressure wall_pressure = WallPressure::kNumberDensity;
   OutputPressure output_pressure = OutputPressure::kRaw;  // output.pressure
-  double restitution = 0.2;                               // textbook collision: e
-  double collision_distance = 0.9;                        // textbook collision: in units of l0
+  bool collision = false;           // physics.collision (default: the textbook's only)
+  double restitution = 0.2;         // collision: e
+  double collision_distance = 0.9;  // collision: in units of l0
   // Time step: fixed when dt_fixed > 0, else min(cfl l0 / u_max, acoustic l0 / c, dt_max).
   double dt_fixed = 0.0;
   double cfl = 0.1;
@@ -92,6 +104,7 @@ struct ProbeSpec {
   enum class Kind {
     kPressure,  // kernel-weighted fluid pressure around a point [Pa]
     kGauge,     // free-surface elevation at a horizontal position [m]
+    kFront,     // leading edge of the water along +x [m] (a dam break's surge front)
     kEnergy,    // kinetic energy of the fluid [J] (2D: per metre of depth)
     kForce,     // pressure force of the fluid on a solid [N] (src/app/solid_force.hpp)
     kMoment,    // its moment about `position` [N m]
@@ -121,6 +134,9 @@ struct RunParams {
 
 inline const char* to_string(Scheme s) {
   return s == Scheme::kPFlow ? "pflow" : "textbook";
+}
+inline const char* to_string(GradientForm g) {
+  return g == GradientForm::kSum ? "sum" : "minimum";
 }
 inline const char* to_string(OutputPressure o) {
   return o == OutputPressure::kRaw ? "raw" : "smoothed";

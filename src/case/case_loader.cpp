@@ -18,6 +18,7 @@
 
 #include "case/case_document.hpp"
 #include "case/generator.hpp"
+#include "case/hydrostatic_start.hpp"
 #include "case/particle_file.hpp"
 #include "geometry/lattice_fill.hpp"
 #include "geometry/shapes.hpp"
@@ -53,11 +54,11 @@ struct SectionSchema {
 const std::vector<SectionSchema>& schema() {
   static const std::vector<SectionSchema> sections = {
       {"case", {"name", "dim", "scheme"}},
-      {"particles", {"spacing", "lattice_offset", "file"}},
+      {"particles", {"spacing", "lattice_offset", "file", "initial_pressure"}},
       {"physics",
        {"density", "viscosity", "sound_speed", "gravity", "radius_density", "radius_gradient",
-        "radius_laplacian", "clip_negative_pressure", "wall_pressure", "restitution",
-        "collision_distance"}},
+        "radius_laplacian", "clip_negative_pressure", "pressure_gradient", "wall_pressure",
+        "restitution", "collision", "collision_distance"}},
       {"time", {"end", "dt", "cfl", "acoustic", "dt_max", "bucket_skin"}},
       {"output", {"interval", "probe_interval", "pressure"}},
       {"tank", {"interior", "wall_layers", "dummy_layers", "piston"}},
@@ -272,6 +273,15 @@ Scheme read_scheme(const CaseReader& r) {
   r.fail(key, *r.find(key), "must be \"pflow\" or \"textbook\" (got \"" + name + "\")");
 }
 
+// Default: the scheme's own form (the paper's sum, the textbook's minimum).
+GradientForm read_gradient_form(const CaseReader& r, Scheme scheme) {
+  const Key key{"physics", "pressure_gradient"};
+  const std::string name = r.string(key, to_string(default_gradient_form(scheme)));
+  if (name == "sum") return GradientForm::kSum;
+  if (name == "minimum") return GradientForm::kMinimum;
+  r.fail(key, *r.find(key), "must be \"sum\" or \"minimum\" (got \"" + name + "\")");
+}
+
 WallPressure read_wall_pressure(const CaseReader& r) {
   const Key key{"physics", "wall_pressure"};
   const std::string name = r.string(key, "density");
@@ -286,6 +296,22 @@ OutputPressure read_output_pressure(const CaseReader& r) {
   if (name == "raw") return OutputPressure::kRaw;
   if (name == "smoothed") return OutputPressure::kSmoothed;
   r.fail(key, *r.find(key), "must be \"raw\" or \"smoothed\" (got \"" + name + "\")");
+}
+
+// [particles] initial_pressure: "zero" (the lattice as generated, n = n0) or
+// "hydrostatic" (each fluid column compressed to rho g h, hydrostatic_start.hpp).
+bool read_hydrostatic_start(const CaseReader& r) {
+  const Key key{"particles", "initial_pressure"};
+  const std::string name = r.string(key, "zero");
+  if (name == "zero") return false;
+  if (name == "hydrostatic") {
+    if (r.find({"particles", "file"}) != nullptr)
+      r.fail(key, *r.find(key),
+             "a hydrostatic start compresses generated fluid; particles "
+             "from a file start as given");
+    return true;
+  }
+  r.fail(key, *r.find(key), "must be \"zero\" or \"hydrostatic\" (got \"" + name + "\")");
 }
 
 int read_dim(const CaseReader& r) {
@@ -317,8 +343,10 @@ void read_physics(const CaseReader& r, PhysicsParams& p) {
   p.re_gradient = read_radius(r, "radius_gradient");
   p.re_laplacian = read_radius(r, "radius_laplacian");
   p.clip_negative_pressure = r.boolean({"physics", "clip_negative_pressure"}, true);
+  p.gradient_form = read_gradient_form(r, p.scheme);
   p.wall_pressure = read_wall_pressure(r);
   p.restitution = r.number({"physics", "restitution"}, kUnitClosed, 0.2);
+  p.collision = r.boolean({"physics", "collision"}, p.scheme == Scheme::kTextbook);
   p.collision_distance = r.number({"physics", "collision_distance"}, kUnitExcludingZero, 0.9);
 }
 
@@ -420,12 +448,14 @@ std::vector<ProbeSpec> read_probes(const casefile::Document& doc, const PhysicsP
       s.radius = r.number({"probe", "radius"}, kPositive, 1.5 * p.l0);
     } else if (kind == "energy") {
       s.kind = ProbeSpec::Kind::kEnergy;
+    } else if (kind == "front") {
+      s.kind = ProbeSpec::Kind::kFront;
     } else if (kind == "force" || kind == "moment") {
       read_load_probe(r, p, kind == "moment", s);
     } else {
       r.fail({"probe", "kind"}, *r.find({"probe", "kind"}),
-             "must be \"pressure\", \"gauge\", \"energy\", \"force\" or \"moment\" (got \"" + kind +
-                 "\")");
+             "must be \"pressure\", \"gauge\", \"front\", \"energy\", \"force\" or \"moment\" "
+             "(got \"" + kind + "\")");
     }
     if (s.kind != ProbeSpec::Kind::kForce && s.kind != ProbeSpec::Kind::kMoment)
       for (const char* only : {"solid", "component", "box_min", "box_max"})
@@ -1294,6 +1324,7 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   read_physics(r, c.physics);
   read_time(r, c.physics, c.run);
   c.run.probes = read_probes(doc, c.physics);
+  const bool hydrostatic_start = read_hydrostatic_start(r);
 
   if (r.find({"particles", "file"}) != nullptr) {
     read_particles_from_file(doc, r, max_particles, particles, c);
@@ -1301,6 +1332,14 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   }
   const CaseGeometry geometry = read_geometry(doc, r, c.physics, max_particles);
   const std::size_t first_region = build_particles(r, geometry, max_particles, particles, c);
+  if (hydrostatic_start && particles == Particles::kGenerate) {
+    try {
+      compress_to_hydrostatic(c.particles, c.physics);
+    } catch (const std::invalid_argument& e) {
+      const Key key{"particles", "initial_pressure"};
+      r.fail(key, *r.find(key), e.what());
+    }
+  }
   const double l0 = c.physics.l0;
   if (geometry.tank && doc.sections.count("fluid") > 0) {
     const TankLattice& tank = *geometry.tank;

@@ -256,8 +256,8 @@ void CpuBackend::neighbour_pass(Stage stage) {
       case kMinPressure:
         return run_bucket_loop(MinPressureTerm{p, k_}, g);
       case kGradient:
-        if (params_.scheme == Scheme::kPFlow) return run_bucket_loop(PFlowGradientTerm{p, k_}, g);
-        return run_bucket_loop(TextbookGradientTerm{p, k_}, g);
+        return with_gradient_term(params_.scheme, params_.gradient_form, p, k_,
+                                  [&](auto term) { run_bucket_loop(term, g); });
       default:
         throw std::invalid_argument("neighbour_pass: not a neighbour stage");
     }

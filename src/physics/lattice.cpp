@@ -18,8 +18,9 @@ double weight(WeightRole role, double r, double re) {
   return 0;
 }
 
+// vertical_scale: the lattice's spacing along the vertical axis (dim - 1), in l0.
 template <class W>
-LatticeSums sum_lattice(int dim, double re, WeightRole role) {
+LatticeSums sum_lattice(int dim, double re, WeightRole role, double vertical_scale = 1) {
   LatticeSums s;
   const int reach = static_cast<int>(std::ceil(re));
   const int kz = dim == 3 ? reach : 0;
@@ -27,7 +28,9 @@ LatticeSums sum_lattice(int dim, double re, WeightRole role) {
   for (int i = -reach; i <= reach; ++i)
     for (int j = -reach; j <= reach; ++j)
       for (int k = -kz; k <= kz; ++k) {
-        const double r = std::sqrt(double(i * i + j * j + k * k));
+        const double v = (dim == 3 ? k : j) * vertical_scale;
+        const double h2 = dim == 3 ? double(i * i + j * j) : double(i * i);
+        const double r = std::sqrt(h2 + v * v);
         if (r == 0 || r >= re) continue;
         const double w = weight<W>(role, r, re);
         s.n0 += w;
@@ -43,6 +46,17 @@ LatticeSums sum_lattice(int dim, double re, WeightRole role) {
 LatticeSums lattice_sums(int dim, double re_over_l0, Scheme scheme, WeightRole role) {
   return scheme == Scheme::kPFlow ? sum_lattice<PFlowWeights>(dim, re_over_l0, role)
                                   : sum_lattice<TextbookWeights>(dim, re_over_l0, role);
+}
+
+double vertical_compression_stiffness(int dim, double re_over_l0, Scheme scheme) {
+  // Central difference; the reach of ceil(re) lattice points covers the stretched side.
+  const double e = 1e-5;
+  const auto n = [&](double scale) {
+    return scheme == Scheme::kPFlow
+               ? sum_lattice<PFlowWeights>(dim, re_over_l0, WeightRole::kDensity, scale).n0
+               : sum_lattice<TextbookWeights>(dim, re_over_l0, WeightRole::kDensity, scale).n0;
+  };
+  return (n(1 - e) - n(1 + e)) / (2 * e * n(1));
 }
 
 StageConstants make_stage_constants(const PhysicsParams& p) {

@@ -12,6 +12,7 @@
 
 #include <cmath>
 
+#include "mps/params.hpp"
 #include "mps/real.hpp"
 #include "mps/stage_constants.hpp"
 #include "physics/particle_view.hpp"
@@ -217,22 +218,27 @@ struct ViscosityTerm : VelocityTermBase {
   }
 };
 
-// ---- Proc 4 (paper): gradient with (P_i + P_j), accel = -grad P / rho ------------------
-struct PFlowGradientTerm : PressureTermBase {
+// ---- Proc 4: the pressure gradient, accel = -grad P / rho ------------------------------
+// Two forms (GradientForm, docs/physics.md section 5), each over the weights W of a
+// scheme: the paper's sum (P_i + P_j) and the textbook's minimum (P_j - min P around i).
+// Both are exact for a linear field on the lattice with n0_gradient, the sum of W's
+// gradient weight.
+template <class W>
+struct SumGradientTerm : PressureTermBase {
   using Acc = Vec3;
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
     if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_pressure_neighbour(o.type, k))
       return;
-    acc += ((s.pressure + o.pressure) * PFlowWeights::gradient(root(r2), k.re_gradient) / r2) * d;
+    acc += ((s.pressure + o.pressure) * W::gradient(root(r2), k.re_gradient) / r2) * d;
   }
   MPS_HD void finish(int i, const Self&, Acc acc) const {
     p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
   }
 };
 
-// ---- textbook: minimum pressure among the neighbours (and itself) ----------------------
+// The minimum pressure among the neighbours (and itself): the minimum form's reference.
 struct MinPressureTerm : PressureTermBase {
   using Acc = MinAcc;
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
@@ -245,8 +251,8 @@ struct MinPressureTerm : PressureTermBase {
   }
 };
 
-// ---- textbook: gradient with the minimum pressure, accel = -grad P / rho --------------
-struct TextbookGradientTerm : PressureTermBase {
+template <class W>
+struct MinimumGradientTerm : PressureTermBase {
   using Acc = Vec3;
   // The particle's own pressure in this sum is its neighbourhood's minimum.
   MPS_HD Self self(int i) const { return {p.pos[i], p.min_pressure[i]}; }
@@ -255,13 +261,30 @@ struct TextbookGradientTerm : PressureTermBase {
     real r2 = norm2(d);
     if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_pressure_neighbour(o.type, k))
       return;
-    acc +=
-        ((o.pressure - s.pressure) * TextbookWeights::gradient(root(r2), k.re_gradient) / r2) * d;
+    acc += ((o.pressure - s.pressure) * W::gradient(root(r2), k.re_gradient) / r2) * d;
   }
   MPS_HD void finish(int i, const Self&, Acc acc) const {
     p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
   }
 };
+
+// The schemes' own forms.
+using PFlowGradientTerm = SumGradientTerm<PFlowWeights>;
+using TextbookGradientTerm = MinimumGradientTerm<TextbookWeights>;
+
+// Calls f with the gradient term of a scheme's weights and a form: the one dispatch
+// every backend uses.
+template <class F>
+void with_gradient_term(Scheme scheme, GradientForm form, const ParticleView& p,
+                        const StageConstants& k, F&& f) {
+  const bool pflow = scheme == Scheme::kPFlow;
+  if (form == GradientForm::kSum) {
+    if (pflow) return f(SumGradientTerm<PFlowWeights>{p, k});
+    return f(SumGradientTerm<TextbookWeights>{p, k});
+  }
+  if (pflow) return f(MinimumGradientTerm<PFlowWeights>{p, k});
+  return f(MinimumGradientTerm<TextbookWeights>{p, k});
+}
 
 // ---- textbook: collision of approaching pairs closer than collision_distance ----------
 // Jacobi style: every new velocity from the old ones; the result (the velocity after

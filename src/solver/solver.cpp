@@ -90,14 +90,14 @@ void Solver::move_solids() {
 void Solver::run_stages() {
   timed(kViscosity, [&] { backend_->viscosity_and_predict(dt_); });
   hook(StepHooks::kAfterPredict);
-  const bool textbook = params_.scheme == Scheme::kTextbook;
-  if (textbook) {
+  if (params_.collision) {
     timed(kCollision, [&] { backend_->collision(dt_); });
     hook(StepHooks::kAfterCollision);
   }
   timed(kDensity, [&] { backend_->density_and_pressure(); });
   hook(StepHooks::kAfterDensity);
-  if (textbook) timed(kMinPressure, [&] { backend_->min_pressure(); });
+  if (params_.gradient_form == GradientForm::kMinimum)
+    timed(kMinPressure, [&] { backend_->min_pressure(); });
   timed(kGradient, [&] { backend_->gradient_and_correct(dt_); });
 }
 

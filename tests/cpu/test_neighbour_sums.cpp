@@ -111,6 +111,8 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
     if (prm.scheme == Scheme::kTextbook) {
       s.neighbour_pass(kCollision);
       compare("collision" + e, testing::oracle_collision(c.particles, prm), at, accel);
+    }
+    if (prm.gradient_form == GradientForm::kMinimum) {
       s.neighbour_pass(kMinPressure);
       pmin = testing::oracle_min_pressure(c.particles, prm);
       compare("min pressure" + e, pmin, at,
@@ -139,10 +141,11 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
       prm.rho * prm.sound_speed * prm.sound_speed);
 }
 
-void check_variants(int dim, Scheme scheme) {
+void check_variants(int dim, Scheme scheme, GradientForm form) {
   testing::RandomOptions base;
   base.dim = dim;
   base.scheme = scheme;
+  base.gradient_form = form;
   base.count = dim == 3 ? 3000 : 2000;
   testing::RandomOptions crowded_empty = base, faces_edge = base, all = base;
   crowded_empty.crowded = crowded_empty.empty_region = true;
@@ -153,16 +156,26 @@ void check_variants(int dim, Scheme scheme) {
 }
 
 TEST(NeighbourSums, PFlow3D) {
-  check_variants(3, Scheme::kPFlow);
+  check_variants(3, Scheme::kPFlow, GradientForm::kSum);
 }
 TEST(NeighbourSums, PFlow2D) {
-  check_variants(2, Scheme::kPFlow);
+  check_variants(2, Scheme::kPFlow, GradientForm::kSum);
 }
 TEST(NeighbourSums, Textbook3D) {
-  check_variants(3, Scheme::kTextbook);
+  check_variants(3, Scheme::kTextbook, GradientForm::kMinimum);
 }
 TEST(NeighbourSums, Textbook2D) {
-  check_variants(2, Scheme::kTextbook);
+  check_variants(2, Scheme::kTextbook, GradientForm::kMinimum);
+}
+// Each scheme's weights with the other's gradient form.
+TEST(NeighbourSums, PFlowMinimumGradient3D) {
+  check_variants(3, Scheme::kPFlow, GradientForm::kMinimum);
+}
+TEST(NeighbourSums, PFlowMinimumGradient2D) {
+  check_variants(2, Scheme::kPFlow, GradientForm::kMinimum);
+}
+TEST(NeighbourSums, TextbookSumGradient3D) {
+  check_variants(3, Scheme::kTextbook, GradientForm::kSum);
 }
 
 // The crowded variant really crowds a bucket beyond the paper's 33, and the empty one

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -99,6 +100,62 @@ TEST(Sloshing, DISABLED_FreeSurfaceOscillatesAtTheFirstNaturalPeriod) {
   const double period = 2 * (z.back() - z.front()) / double(z.size() - 1);
   std::cout << "  " << z.size() << " zero crossings: period " << period << " s, theory " << T1
             << " s (" << 100 * (period / T1 - 1) << " %)\n";
+  EXPECT_NEAR(period, T1, 0.02 * T1);
+}
+
+// A standing wave released from rest: the same tank (L = 0.5 m, h = 0.2 m) with the
+// surface at h + A cos(pi x / L), A = 1 cm, as lattice columns of fluid (l0 = 5 mm,
+// 100 x 40 particles). Only the first mode is in it, so the fluid's centre of mass
+// swings at w1: its period from the zero crossings about the mean.
+std::string standing_wave_case(const std::string& physics) {
+  const double l0 = 0.005, L = 0.5, h = 0.2, A = 0.01;
+  std::ostringstream o;
+  o << "[case]\nname = \"standing_wave\"\ndim = 2\n[particles]\nspacing = " << l0
+    << "\n[physics]\nsound_speed = 15.0\ngravity = [0.0, -9.81]\n"
+    << physics << "\n[time]\nend = 2.0\n[output]\ninterval = 1.0\n[tank]\ninterior = [0.5, 0.4]\n";
+  for (int i = 0; i < static_cast<int>(std::lround(L / l0)); ++i) {
+    // Column i (x = i l0) holds the lattice points below the surface, whose height is
+    // measured from the floor face at -l0/2.
+    const double x = i * l0, surface = h + A * std::cos(kPi * (x + 0.5 * l0) / L);
+    const long points = std::lround(surface / l0);
+    o << "[[fluid]]\nshape = \"box\"\norigin = [" << x - 0.25 * l0 << ", " << -0.25 * l0 << "]\nsize = [" << 0.5 * l0
+      << ", " << (double(points) - 0.5) * l0 << "]\n";
+  }
+  return o.str();
+}
+
+double centre_of_mass_period(const std::string& physics, double end) {
+  const Case c = parse_case(standing_wave_case(physics), "standing_wave.toml");
+  Solver s(c, {});
+  Record r;
+  double next = 0;
+  while (s.time() < end) {
+    s.step();
+    if (!std::isfinite(s.last_max_speed())) ADD_FAILURE() << "blew up at t = " << s.time();
+    if (s.time() < next) continue;
+    next += 0.01;
+    const ParticleSet& p = s.host_particles();
+    double x = 0;
+    long n = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.type[i] == kFluid) x += p.position[i].x, ++n;
+    r.time.push_back(s.time());
+    r.signal.push_back(x / double(n));
+  }
+  const std::vector<double> z = crossings(r, 0);
+  if (z.size() < 3) return 0;
+  return 2 * (z.back() - z.front()) / double(z.size() - 1);
+}
+
+// The minimum-form gradient with collision (the textbook's momentum terms over the
+// p-flow weights) against linear theory within 2 %, the check. The paper's sum
+// form gives 0.755 s here, 13 % short (docs/physics.md section 5, "free surface").
+TEST(Sloshing, StandingWaveWithTheMinimumGradientHasTheFirstModePeriod) {
+  const double T1 = first_mode_period(0.5, 0.2, 9.81);
+  const double period =
+      centre_of_mass_period("pressure_gradient = \"minimum\"\ncollision = true", 1.9);
+  std::cout << "  minimum gradient + collision: period " << period << " s, theory " << T1 << " s ("
+            << 100 * (period / T1 - 1) << " %)\n";
   EXPECT_NEAR(period, T1, 0.02 * T1);
 }
 

@@ -148,14 +148,15 @@ inline std::vector<double> oracle_min_pressure(const ParticleSet& p, const Physi
   return out;
 }
 
-// -grad P / rho for fluid i over fluid and wall j. p-flow: d/n0 sum (P_i + P_j) r w_grad
-// / r^2; textbook: d/n0 sum (P_j - Pmin_i) r w / r^2 (min_pressure indexed like p).
+// -grad P / rho for fluid i over fluid and wall j with the scheme's gradient weight w_grad.
+// Sum form: d/n0 sum (P_i + P_j) r w_grad / r^2; minimum form: d/n0 sum (P_j - Pmin_i)
+// r w_grad / r^2 (min_pressure indexed like p).
 inline std::vector<V3> oracle_gradient(const ParticleSet& p, const PhysicsParams& prm,
                                        const std::vector<double>& min_pressure = {}) {
   const OracleConstants k = oracle_constants(prm);
   const double re = prm.re_gradient * prm.l0;
   const double coef = -prm.dim / (k.n0_gradient * prm.rho);
-  const bool pflow = prm.scheme == Scheme::kPFlow;
+  const bool sum_form = prm.gradient_form == GradientForm::kSum;
   std::vector<V3> out(p.size(), {detail::kNaN, detail::kNaN, detail::kNaN});
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.type[i] != kFluid) continue;
@@ -164,8 +165,8 @@ inline std::vector<V3> oracle_gradient(const ParticleSet& p, const PhysicsParams
       if (!detail::momentum_neighbour(p.type[j]) || !detail::within(p, i, j, re)) continue;
       double r;
       const V3 d = detail::separation(p, i, j, r);
-      const double dp =
-          pflow ? double(p.pressure[i]) + p.pressure[j] : double(p.pressure[j]) - min_pressure[i];
+      const double dp = sum_form ? double(p.pressure[i]) + p.pressure[j]
+                                 : double(p.pressure[j]) - min_pressure[i];
       const double f = dp * oracle_gradient_weight(prm.scheme, r, re) / (r * r);
       for (int a = 0; a < 3; ++a) sum[a] += f * d[a];
     }

@@ -8,8 +8,11 @@ import sys
 import time
 import tomllib
 
-import h5py
-import numpy as np
+try:  # --runs-only (a GPU machine without them) only runs mpsflow
+    import h5py
+    import numpy as np
+except ImportError:
+    h5py = np = None
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DATA = os.path.join(ROOT, "validation", "data")
@@ -83,6 +86,7 @@ class Context:
         os.makedirs(self.work, exist_ok=True)
         os.makedirs(self.images, exist_ok=True)
         self.extra = list(args.set)  # --set for every run
+        self.runs_only = getattr(args, "runs_only", False)
         self.runs = []
 
     def run(self, label, case, overrides=(), end_time=None):
@@ -95,7 +99,12 @@ class Context:
             command += ["--set", o]
         if end_time is not None:
             command += ["--end-time", repr(end_time)]
-        what = " ".join(command)  # the run, whatever the thread count
+        # The run, whatever the thread count and wherever the tree is: --reuse takes a run
+        # made on another machine (--runs-only there) when its command was the same.
+        shown = [label if c == out else
+                 os.path.relpath(c, ROOT) if c.startswith(ROOT + os.sep) else c
+                 for c in command[1:]]
+        what = " ".join(["mpsflow"] + shown)
         if self.backend == "cpu" and self.threads:
             command += ["--threads", str(self.threads)]
         stamp = os.path.join(out, "suite_command.txt")
@@ -146,6 +155,14 @@ def parse_case_text(text):
             section, name = key.strip().split(".", 1)
             doc.setdefault(section, {})[name] = tomllib.loads(f"v = {value}")["v"]
     return doc
+
+
+def probes(out):
+    """OUT/probes.csv as columns by name ('time [s]', 'front [m]', ...); {} without it."""
+    path = os.path.join(out, "probes.csv")
+    if not os.path.exists(path):
+        return {}
+    return read_csv(path)
 
 
 def snapshots(out, t_from=-1.0):

@@ -9,9 +9,8 @@ this is rho g (H - z) with H the surface (top particle centre + l0/2); it stays 
 when the particles rearrange or the surface settles. The layers are one l0 thick (by
 height), the pressures averaged over the snapshots after the start-up transient.
 """
-import numpy as np
-
 from . import common
+from .common import np
 
 TARGET = 0.03  # issue 14: every layer within 3 % of rho g H, the bottom layer within 3 %
 SETTLE = 0.1  # [s] start-up transient: sound crosses H = 0.2 m in 0.013 s at c = 15 m/s
@@ -36,6 +35,11 @@ def resolutions(quick):
     runs.append(("hydrostatic_2d_2.5mm", ship2,
                  every + ["particles.spacing=0.0025", "fluid.size=[0.1,0.19875]"]))
     return runs
+
+
+def planned(quick):
+    """(label, case, overrides, end time) of every run of the check."""
+    return [(label, case, overrides, END) for label, case, overrides in resolutions(quick)]
 
 
 def weight_depth(z, per_layer, l0):

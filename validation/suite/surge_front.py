@@ -15,12 +15,10 @@ import math
 import os
 import sys
 
-import numpy as np
-
 from . import common
+from .common import np
 
 sys.path.insert(0, os.path.join(common.ROOT, "tools"))
-import surge_front as front_tools  # noqa: E402  (tools/surge_front.py: the same front)
 
 A = 0.1  # [m] column width of both cases
 G = 9.81
@@ -44,19 +42,27 @@ def overrides(dim, l0):
 
 
 def measure(run):
-    """T, Z (leading edge) and tau, H (top of the residual column) of every snapshot."""
+    """T, Z (leading edge) and tau, H (top of the residual column). Z from the case's front
+    probe (probes.csv, every 5 ms; the same definition) where the run has it, else from
+    the snapshots; H from the snapshots (none when a GPU run kept only its probes)."""
+    import surge_front as front_tools  # tools/surge_front.py: the same front (needs h5py)
+
     l0, dim = run.l0, run.dim
     x0, floor = -l0 / 2, -l0 / 2
-    t, front, height = [], [], []
+    t, front, t_snap, height = [], [], [], []
     for snap in common.snapshots(run.out):
         fluid = snap["type"] == common.FLUID
         points = snap["position"][fluid]
-        t.append(snap["time"])
+        t_snap.append(snap["time"])
         front.append(front_tools.surge_front(points[:, :dim], l0) + l0 / 2)
         height.append(front_tools.column_height(points, x0, l0, dim - 1, floor) + l0 / 2)
-    t = np.array(t)
+    probe = common.probes(run.out)
+    t = t_snap
+    if "front [m]" in probe:
+        t, front = probe["time [s]"], probe["front [m]"]
+    t, t_snap = np.array(t), np.array(t_snap)
     return {"T": t * math.sqrt(2 * G / A), "Z": (np.array(front) - x0) / A,
-            "tau": t * math.sqrt(G / A), "H": np.array(height) / (2 * A)}
+            "tau": t_snap * math.sqrt(G / A), "H": np.array(height) / (2 * A)}
 
 
 def tank_length(run):
@@ -114,6 +120,12 @@ def order_text(values):
                      for a, b in zip(values, values[1:]))
 
 
+def planned(quick):
+    """(label, case, overrides, end time) of every run of the check."""
+    return [(f"surge_{name}_{l0 * 1e3:g}mm", case, overrides(dim, l0), END)
+            for name, case, dim, spacings in geometries(quick) for l0 in spacings]
+
+
 def series(ctx, name, case, dim, spacings, front_exp, column_exp):
     runs = [ctx.run(f"surge_{name}_{l0 * 1e3:g}mm", case, overrides(dim, l0), end_time=END)
             for l0 in spacings]
@@ -123,8 +135,11 @@ def series(ctx, name, case, dim, spacings, front_exp, column_exp):
     for run, res in zip(runs, results):
         keep_z = (front_exp["Z"] > 0) & (front_exp["Z"] < tank_length(run) - 1)
         rel_z, used_z = compare(res["T"], res["Z"], front_exp["T"], front_exp["Z"], keep_z)
-        rel_h, used_h = compare(res["tau"], res["H"], column_exp["tau"], column_exp["H"],
-                                np.ones_like(column_exp["H"], dtype=bool))
+        if len(res["H"]):
+            rel_h, used_h = compare(res["tau"], res["H"], column_exp["tau"], column_exp["H"],
+                                    np.ones_like(column_exp["H"], dtype=bool))
+        else:  # no snapshots (a GPU run that kept its probes only)
+            rel_h, used_h = np.array([np.nan]), np.zeros(1, dtype=bool)
         shift, shifted_rms = best_shift(res, front_exp, keep_z)
         front_err.append(rel_z.mean())
         column_err.append(rel_h.mean())

@@ -15,9 +15,8 @@ import csv
 import math
 import os
 
-import numpy as np
-
 from . import common
+from .common import np
 
 CASE = "cases/dambreak2d_pressure.toml"
 WINDOW = (3.0, 5.5)  # t*: after the impact peak, before the second impact
@@ -51,6 +50,11 @@ def variants(quick):
     runs = [(f"dambreak2d_pressure_{l0 * 1e3:g}mm", [f"particles.spacing={l0!r}"]) for l0 in sizes]
     runs.append((runs[0][0] + "_smoothed", runs[0][1] + ['output.pressure="smoothed"']))
     return runs
+
+
+def planned(quick):
+    """(label, case, overrides, end time) of every run of the check."""
+    return [(label, CASE, overrides, None) for label, overrides in variants(quick)]
 
 
 def window_mean(t, p, at, half):
