@@ -455,7 +455,8 @@ std::vector<ProbeSpec> read_probes(const casefile::Document& doc, const PhysicsP
     } else {
       r.fail({"probe", "kind"}, *r.find({"probe", "kind"}),
              "must be \"pressure\", \"gauge\", \"front\", \"energy\", \"force\" or \"moment\" "
-             "(got \"" + kind + "\")");
+             "(got \"" +
+                 kind + "\")");
     }
     if (s.kind != ProbeSpec::Kind::kForce && s.kind != ProbeSpec::Kind::kMoment)
       for (const char* only : {"solid", "component", "box_min", "box_max"})

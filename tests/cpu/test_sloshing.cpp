@@ -118,8 +118,8 @@ std::string standing_wave_case(const std::string& physics) {
     // measured from the floor face at -l0/2.
     const double x = i * l0, surface = h + A * std::cos(kPi * (x + 0.5 * l0) / L);
     const long points = std::lround(surface / l0);
-    o << "[[fluid]]\nshape = \"box\"\norigin = [" << x - 0.25 * l0 << ", " << -0.25 * l0 << "]\nsize = [" << 0.5 * l0
-      << ", " << (double(points) - 0.5) * l0 << "]\n";
+    o << "[[fluid]]\nshape = \"box\"\norigin = [" << x - 0.25 * l0 << ", " << -0.25 * l0
+      << "]\nsize = [" << 0.5 * l0 << ", " << (double(points) - 0.5) * l0 << "]\n";
   }
   return o.str();
 }
