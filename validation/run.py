@@ -38,6 +38,8 @@ def parse_args():
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="an override for every run (compare accuracy options)")
     p.add_argument("--report", default=os.path.join(common.ROOT, "docs", "validation.md"))
+    p.add_argument("--cpu-for", nargs="+", choices=sorted(CHECKS), default=[],
+                   help="run these checks on the CPU whatever --backend says (the small ones)")
     p.add_argument("--runs-only", action="store_true",
                    help="run the simulations only (no analysis, no report): on a GPU machine "
                         "without h5py or numpy; then --reuse here with the runs' folders")
@@ -57,7 +59,9 @@ def report(args, sections, runs, seconds):
         "Written by `validation/run.py` (do not edit by hand). " + kind,
         "",
         f"- command: `{' '.join(['validation/run.py'] + sys.argv[1:])}`",
-        f"- commit: {common.git_commit()}; backend `{args.backend}`; host {platform.node()}; "
+        f"- commit: {common.git_commit()}; backend `{args.backend}`"
+        f"{' (on the CPU: ' + ', '.join(args.cpu_for) + ')' if args.cpu_for else ''}; "
+        f"host {platform.node()}; "
         f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; "
         f"{seconds / 60:.1f} min",
         f"- verdicts: {summary}",
@@ -83,14 +87,19 @@ def main():
         sys.exit(f"no mpsflow binary at {args.mpsflow} (build it, or pass --mpsflow)")
     ctx = common.Context(args)
     t0 = time.time()
-    checks = [CHECKS[name] for name in CHECKS if not args.only or name in args.only]
+    names = [name for name in CHECKS if not args.only or name in args.only]
+
+    def on_its_backend(name):
+        ctx.backend = "cpu" if name in args.cpu_for else args.backend
+        return CHECKS[name]
+
     if args.runs_only:
-        for check in checks:
-            for label, case, overrides, end in check.planned(args.quick):
+        for name in names:
+            for label, case, overrides, end in on_its_backend(name).planned(args.quick):
                 ctx.run(label, case, overrides, end_time=end)
         print(f"[suite] {len(ctx.runs)} runs in {time.time() - t0:.0f} s (no report: --runs-only)")
         return
-    sections = [check.run(ctx) for check in checks]
+    sections = [on_its_backend(name).run(ctx) for name in names]
     report(args, sections, ctx.runs, time.time() - t0)
 
 

@@ -18,9 +18,6 @@ enum class GradientForm {
              // the missing neighbours turn 2 P_i into a push along the surface's normal
   kMinimum,  // P_j - min P around i: Koshizuka & Oka (1996), the textbook's
 };
-inline GradientForm default_gradient_form(Scheme s) {
-  return s == Scheme::kPFlow ? GradientForm::kSum : GradientForm::kMinimum;
-}
 
 // Pressure of wall and dummy particles (docs/physics.md section 3).
 enum class WallPressure {
@@ -77,12 +74,15 @@ struct PhysicsParams {
   double sound_speed = 20.0;      // c [m/s]
   Vec3d gravity = {0, 0, -9.81};  // [m/s^2]
   bool clip_negative_pressure = true;
-  GradientForm gradient_form = GradientForm::kSum;  // physics.pressure_gradient
+  // Both schemes default to the minimum form with collision: it wins the validation
+  // checks against the paper's sum (docs/validation.md); pressure_gradient = "sum" with
+  // collision = false is the paper's printed p-flow scheme.
+  GradientForm gradient_form = GradientForm::kMinimum;  // physics.pressure_gradient
   WallPressure wall_pressure = WallPressure::kNumberDensity;
   OutputPressure output_pressure = OutputPressure::kRaw;  // output.pressure
-  bool collision = false;           // physics.collision (default: the textbook's only)
-  double restitution = 0.2;         // collision: e
-  double collision_distance = 0.9;  // collision: in units of l0
+  bool collision = true;                                  // physics.collision
+  double restitution = 0.2;                               // collision: e
+  double collision_distance = 0.9;                        // collision: in units of l0
   // Time step: fixed when dt_fixed > 0, else min(cfl l0 / u_max, acoustic l0 / c, dt_max).
   double dt_fixed = 0.0;
   double cfl = 0.1;

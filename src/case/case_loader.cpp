@@ -273,10 +273,9 @@ Scheme read_scheme(const CaseReader& r) {
   r.fail(key, *r.find(key), "must be \"pflow\" or \"textbook\" (got \"" + name + "\")");
 }
 
-// Default: the scheme's own form (the paper's sum, the textbook's minimum).
-GradientForm read_gradient_form(const CaseReader& r, Scheme scheme) {
+GradientForm read_gradient_form(const CaseReader& r) {
   const Key key{"physics", "pressure_gradient"};
-  const std::string name = r.string(key, to_string(default_gradient_form(scheme)));
+  const std::string name = r.string(key, to_string(PhysicsParams{}.gradient_form));
   if (name == "sum") return GradientForm::kSum;
   if (name == "minimum") return GradientForm::kMinimum;
   r.fail(key, *r.find(key), "must be \"sum\" or \"minimum\" (got \"" + name + "\")");
@@ -343,10 +342,10 @@ void read_physics(const CaseReader& r, PhysicsParams& p) {
   p.re_gradient = read_radius(r, "radius_gradient");
   p.re_laplacian = read_radius(r, "radius_laplacian");
   p.clip_negative_pressure = r.boolean({"physics", "clip_negative_pressure"}, true);
-  p.gradient_form = read_gradient_form(r, p.scheme);
+  p.gradient_form = read_gradient_form(r);
   p.wall_pressure = read_wall_pressure(r);
   p.restitution = r.number({"physics", "restitution"}, kUnitClosed, 0.2);
-  p.collision = r.boolean({"physics", "collision"}, p.scheme == Scheme::kTextbook);
+  p.collision = r.boolean({"physics", "collision"}, PhysicsParams{}.collision);
   p.collision_distance = r.number({"physics", "collision_distance"}, kUnitExcludingZero, 0.9);
 }
 
