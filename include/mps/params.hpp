@@ -25,6 +25,12 @@ enum class OutputPressure {
   kSmoothed,  // kernel-weighted mean over the neighbours (docs/physics.md section 3)
 };
 
+// How several ranks share the bucket grid ([parallel] decomposition, src/mpi).
+enum class DecompositionKind {
+  kBisection,  // boxes by recursive coordinate bisection of the work along x, y (z) (default)
+  kSlabs,      // slabs of bucket columns along x
+};
+
 using Vec3d = std::array<double, 3>;
 
 // Prescribed rigid motion of one solid ([[motion]], cases/README.md "Moving solids"):
@@ -117,6 +123,8 @@ struct RunParams {
   long max_steps = -1;            // < 0: no limit
   double probe_interval = 0;      // [s] between probe samples
   std::vector<ProbeSpec> probes;
+  DecompositionKind decomposition = DecompositionKind::kBisection;
+  bool decomposition_given = false;  // the case (or --set) names it
 };
 
 inline const char* to_string(Scheme s) {
@@ -124,6 +132,9 @@ inline const char* to_string(Scheme s) {
 }
 inline const char* to_string(OutputPressure o) {
   return o == OutputPressure::kRaw ? "raw" : "smoothed";
+}
+inline const char* to_string(DecompositionKind d) {
+  return d == DecompositionKind::kBisection ? "bisection" : "slabs";
 }
 inline const char* to_string(WallPressure w) {
   return w == WallPressure::kNumberDensity ? "density" : "extrapolated";

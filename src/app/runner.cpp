@@ -713,10 +713,15 @@ std::string prepare_output(const RunOptions& opt, const fs::path& out) {
   return "";
 }
 
-std::string ranks_text(const World& w, const std::string& slabs) {
-  if (w.size() == 1) return "";
+// parts: Partition::describe. A decomposition named for one rank is said to be unused.
+std::string ranks_text(const World& w, const RunParams& run, const std::string& parts) {
+  if (w.size() == 1)
+    return run.decomposition_given
+               ? std::string("ranks     1: parallel.decomposition = \"") +
+                     to_string(run.decomposition) + "\" has no effect on one rank\n"
+               : "";
   return "ranks     " + std::to_string(w.size()) + " x " + std::to_string(omp_threads()) +
-         " threads\nslabs     " + slabs + "\n";
+         " threads\nparts     " + parts + "\n";
 }
 
 }  // namespace
@@ -745,15 +750,16 @@ int run_case(const RunOptions& opt, World& w) {
       in.restart ? SolverStart{in.state.time, in.state.step, restart_dt(c.physics, in.state.dt)}
                  : SolverStart{};
   if (!agree(w, attempt([&] {
-               part = w.partition(c.physics, in.particles);
+               part = w.partition(c.physics, c.run.decomposition, in.particles);
                solver = make_solver(backend, c.physics, part->local_particles(in.particles),
                                     opt.solver, start);
              })))
     return 2;
   Solver& s = *solver;
   part->attach(s);
-  const std::string head = run_summary(c, in.particles, s) + ranks_text(w, part->describe(s)) +
-                           "backend   " + s.backend_name() + "\n";
+  const std::string head = run_summary(c, in.particles, s) +
+                           ranks_text(w, c.run, part->describe(s)) + "backend   " +
+                           s.backend_name() + "\n";
   if (w.root()) {
     if (!opt.quiet) std::cout << head << std::flush;
     write_log_head(out, in.restart,

@@ -26,7 +26,7 @@ class Partition {
   // Collective: every particle on rank 0 (in the solver's order on one rank, by id on
   // several), with fresh number densities and pressures; empty on the other ranks.
   virtual const ParticleSet& gather_output(Solver& solver) = 0;
-  // "x columns [0,12) 3400 ..." or "" on one rank.
+  // "x columns [0,12) 3400 ...", "boxes [0,35)x[0,14) 5210 ..." or "" on one rank.
   virtual std::string describe(Solver& solver) = 0;
   // Seconds spent exchanging data since the start.
   virtual double exchange_seconds() const = 0;
@@ -44,7 +44,8 @@ class World {
   // Collective element-wise maxima and sums over the ranks.
   virtual void max(std::vector<double>& values) { (void)values; }
   virtual long sum(long value) { return value; }
-  virtual std::unique_ptr<Partition> partition(const PhysicsParams& physics,
+  // kind: how several ranks share the bucket grid (one rank has no use for it).
+  virtual std::unique_ptr<Partition> partition(const PhysicsParams& physics, DecompositionKind kind,
                                                const ParticleSet& all);
 };
 
@@ -62,7 +63,8 @@ class WholePartition final : public Partition {
   double exchange_seconds() const override { return 0; }
 };
 
-inline std::unique_ptr<Partition> World::partition(const PhysicsParams&, const ParticleSet&) {
+inline std::unique_ptr<Partition> World::partition(const PhysicsParams&, DecompositionKind,
+                                                   const ParticleSet&) {
   return std::make_unique<WholePartition>();
 }
 

@@ -63,6 +63,7 @@ const std::vector<SectionSchema>& schema() {
       {"tank", {"interior", "wall_layers", "dummy_layers", "piston"}},
       {"fluid", {"origin", "size", "velocity"}},
       {"domain", {"min", "max"}},
+      {"parallel", {"decomposition"}},
   };
   return sections;
 }
@@ -286,6 +287,19 @@ OutputPressure read_output_pressure(const CaseReader& r) {
   if (name == "raw") return OutputPressure::kRaw;
   if (name == "smoothed") return OutputPressure::kSmoothed;
   r.fail(key, *r.find(key), "must be \"raw\" or \"smoothed\" (got \"" + name + "\")");
+}
+
+void read_parallel(const CaseReader& r, RunParams& run) {
+  const Key key{"parallel", "decomposition"};
+  run.decomposition_given = r.find(key) != nullptr;
+  const std::string name = r.string(key, "bisection");
+  if (name == "bisection") {
+    run.decomposition = DecompositionKind::kBisection;
+  } else if (name == "slabs") {
+    run.decomposition = DecompositionKind::kSlabs;
+  } else {
+    r.fail(key, *r.find(key), "must be \"bisection\" or \"slabs\" (got \"" + name + "\")");
+  }
 }
 
 int read_dim(const CaseReader& r) {
@@ -1293,6 +1307,7 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   c.physics.dim = read_dim(r);
   read_physics(r, c.physics);
   read_time(r, c.physics, c.run);
+  read_parallel(r, c.run);
   c.run.probes = read_probes(doc, c.physics);
 
   if (r.find({"particles", "file"}) != nullptr) {

@@ -1,50 +1,110 @@
-// Slabs of bucket columns along x, one per rank, placed by particle count.
+// Boxes of buckets, one per rank, placed by particle work: slabs of bucket columns along
+// x, or a recursive coordinate bisection along x, y (and z in 3D).
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
+#include "mps/params.hpp"
 #include "mps/particles.hpp"
 #include "neighbour/bucket_grid.hpp"
 
 namespace mps {
 
-// Bucket column (x index) of a position, clamped into the grid so that inactive
-// particles outside it still have an owner. Uses bucket_of, exactly as the sort does.
+// Bucket coordinates (x, y, z) of a position, each clamped into the grid so that
+// inactive particles outside it still have an owner. Agrees with bucket_of inside it.
+using BucketCell = std::array<int, 3>;
+BucketCell cell_of(Vec3 r, const GridGeometry& g);
+// Bucket column (x index) of a position: cell_of(r, g)[0].
 int column_of(Vec3 r, const GridGeometry& g);
 
-// Rank r owns the bucket columns [cut(r), cut(r + 1)); every slab is at least one
-// column wide, so a one-bucket halo comes from the two neighbour ranks only.
+// Buckets [lo, hi) per axis.
+struct BucketBox {
+  BucketCell lo{}, hi{};
+  bool contains(const BucketCell& c) const;
+  // Whether c lies in this box grown by one bucket on every side (faces, edges, corners).
+  bool near(const BucketCell& c) const;
+  // Whether o overlaps this box grown by one bucket (symmetric in the two boxes).
+  bool touches(const BucketBox& o) const;
+  long volume() const;
+  bool operator==(const BucketBox&) const = default;
+};
+
+// Rank r owns the buckets of box(r); the boxes tile the grid and each is at least one
+// bucket wide on every axis, so a one-bucket halo comes from the ranks whose boxes touch
+// this one (peers(r): 2 for slabs, up to 8 in 2D and 26 in 3D for a bisection).
 class Decomposition {
  public:
+  // Slabs: box(r) holds the bucket columns [cut(r), cut(r + 1)) along x and every y, z.
   // Equal-width slabs; throws std::invalid_argument when columns < ranks.
   Decomposition(int columns, int ranks);
   // Slabs of about the same count; counts[c]: the work in column c (column_counts).
   static Decomposition balanced(const std::vector<long>& counts, int ranks);
   // Explicit cuts: 0 = cuts[0] < cuts[1] < ... < cuts[ranks] = columns.
   explicit Decomposition(std::vector<int> cuts);
+  // Recursive coordinate bisection of the grid g: the longest axis of a box (in buckets;
+  // ties go to x, then y) is cut where the work on the lower side comes nearest
+  // lower/ranks of the box's work, lower = ranks / 2 of its ranks going there; another
+  // axis when that one cannot give every rank a bucket. work: bucket_work. Throws
+  // std::invalid_argument when the grid has fewer buckets than ranks.
+  static Decomposition bisection(const std::vector<long>& work, const GridGeometry& g, int ranks);
+  // Either kind from the bucket work (slabs by its column sums, as balanced()).
+  static Decomposition make(DecompositionKind kind, const std::vector<long>& work,
+                            const GridGeometry& g, int ranks);
 
-  int ranks() const { return static_cast<int>(cuts_.size()) - 1; }
-  int first_column(int rank) const { return cuts_[rank]; }
-  int end_column(int rank) const { return cuts_[rank + 1]; }
+  DecompositionKind kind() const { return kind_; }
+  int ranks() const { return static_cast<int>(boxes_.size()); }
+  const BucketBox& box(int rank) const { return boxes_[rank]; }
+  const std::vector<BucketBox>& boxes() const { return boxes_; }
+  int owner(const BucketCell& c) const;
+  // The ranks other than `rank` whose boxes touch box(rank) grown by one bucket.
+  std::vector<int> peers(int rank) const;
+  bool operator==(const Decomposition& o) const { return boxes_ == o.boxes_; }
+
+  // Slabs only (empty or meaningless for a bisection): the cuts along x.
   const std::vector<int>& cuts() const { return cuts_; }
-  int owner(int column) const;
-  // Neighbour passes a migration needs to move every particle from its owner under
-  // `before` to its owner here (at least 1, for the motion within a step).
-  int passes_from(const Decomposition& before) const;
-  // "x columns [0,12) 3400 [12,30) 3380 ...": each slab with its count.
-  std::string describe(const std::vector<long>& counts) const;
+  int first_column(int rank) const { return boxes_[rank].lo[0]; }
+  int end_column(int rank) const { return boxes_[rank].hi[0]; }
+  int owner(int column) const { return owner(BucketCell{column, 0, 0}); }
+
+  // Slabs: "x columns [0,12) 3400 [12,30) 3380 ..."; bisection: "boxes
+  // [0,35)x[0,14)x[0,30) 5210 ...": each rank's buckets with their work (bucket_work).
+  std::string describe(const std::vector<long>& work, const GridGeometry& g) const;
 
  private:
+  Decomposition() = default;
+  int bisect(const BucketBox& box, int first_rank, int ranks, const std::vector<long>& work,
+             const GridGeometry& g);
+  int slab_tree(int first_rank, int end_rank);
+
+  // The owner search: node n cuts `axis` at `cut`; below/above name a node (>= 0) or a
+  // rank r as ~r (< 0).
+  struct Node {
+    int axis, cut, below, above;
+  };
+  DecompositionKind kind_ = DecompositionKind::kSlabs;
   std::vector<int> cuts_;
+  std::vector<BucketBox> boxes_;
+  std::vector<Node> nodes_;
+  int root_ = ~0;
 };
 
 // Work per bucket column, the histogram the slabs are balanced by: a fluid particle
 // counts 3 (it is a target of the density, viscosity and gradient stages), a wall or
 // dummy particle 1 (density only), an inactive one 0.
 std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g);
-// The particles of p in rank's slab.
+// The same work per bucket (x fastest, as bucket_of numbers them), for the bisection.
+std::vector<long> bucket_work(const ParticleSet& p, const GridGeometry& g);
+// Column sums of a bucket work: column_counts from bucket_work.
+std::vector<long> column_sums(const std::vector<long>& work, const GridGeometry& g);
+// The particles of p in rank's box.
 ParticleSet slab_particles(const ParticleSet& p, const Decomposition& d, const GridGeometry& g,
                            int rank);
+
+// The halo a decomposition gives on the particles p, as the exchange builds it: for each
+// rank the number of active particles of other ranks' boxes that lie in its box grown by
+// one bucket. Serial (no MPI): for reports and tests.
+std::vector<long> halo_counts(const ParticleSet& p, const Decomposition& d, const GridGeometry& g);
 
 }  // namespace mps

@@ -1,5 +1,7 @@
 #include "mpi/halo_exchange.hpp"
 
+#include <algorithm>
+#include <stdexcept>
 #include <utility>
 
 #include "physics/pair_terms.hpp"
@@ -27,7 +29,12 @@ struct Pressure {
   real pressure, number_density;
 };
 
-enum Side { kLeft = 0, kRight = 1 };
+// How many buckets c lies outside b along the axis where it lies furthest (0 inside).
+int distance(const BucketBox& b, const BucketCell& c) {
+  int d = 0;
+  for (int a = 0; a < 3; ++a) d = std::max({d, b.lo[a] - c[a], c[a] - (b.hi[a] - 1)});
+  return d;
+}
 
 class Timer {
  public:
@@ -53,37 +60,46 @@ HaloExchange::HaloExchange(MPI_Comm comm, const Decomposition& d, const GridGeom
     : d_(d), g_(g), is_halo_(id_count, 0), slot_(id_count, -1) {
   MPI_Comm_dup(comm, &comm_);  // keeps the hooks' messages apart from the caller's
   MPI_Comm_rank(comm_, &rank_);
-  peer_[kLeft] = rank_ > 0 ? rank_ - 1 : MPI_PROC_NULL;
-  peer_[kRight] = rank_ + 1 < d_.ranks() ? rank_ + 1 : MPI_PROC_NULL;
+  set_decomposition(d);
 }
 
 HaloExchange::~HaloExchange() {
   MPI_Comm_free(&comm_);
 }
 
-// Receives recv[s] (sized by the caller) from the neighbour on side s while sending
-// send[s] to it. The tag is the direction of travel.
+// The boxes and the peers they give; the halo must have been dropped.
+void HaloExchange::set_decomposition(Decomposition d) {
+  d_ = std::move(d);
+  peers_ = d_.peers(rank_);
+  peer_index_.assign(d_.ranks(), -1);
+  for (std::size_t k = 0; k < peers_.size(); ++k) peer_index_[peers_[k]] = int(k);
+  for (auto* v : {&sent_ids_, &halo_ids_}) v->assign(peers_.size(), {});
+  for (auto* v : {&sent_slots_, &halo_slots_}) v->assign(peers_.size(), {});
+  stale_ = true;
+}
+
+// Receives recv[k] (sized by the caller) from peer k while sending send[k] to it. Peers
+// are symmetric and a rank sends one message to each peer per call, so one tag serves.
 template <class T>
-void HaloExchange::swap_known(const Pair<T>& send, Pair<T>& recv) const {
-  MPI_Request req[4];
-  for (int s : {kLeft, kRight}) {
-    MPI_Irecv(recv[s].data(), bytes(recv[s]), MPI_BYTE, peer_[s], 1 - s, comm_, &req[s]);
-    MPI_Isend(send[s].data(), bytes(send[s]), MPI_BYTE, peer_[s], s, comm_, &req[2 + s]);
+void HaloExchange::swap_known(const PerPeer<T>& send, PerPeer<T>& recv) const {
+  const std::size_t n = peers_.size();
+  std::vector<MPI_Request> req(2 * n);
+  for (std::size_t k = 0; k < n; ++k) {
+    MPI_Irecv(recv[k].data(), bytes(recv[k]), MPI_BYTE, peers_[k], 0, comm_, &req[k]);
+    MPI_Isend(send[k].data(), bytes(send[k]), MPI_BYTE, peers_[k], 0, comm_, &req[n + k]);
   }
-  MPI_Waitall(4, req, MPI_STATUSES_IGNORE);
+  MPI_Waitall(int(req.size()), req.data(), MPI_STATUSES_IGNORE);
 }
 
 // As swap_known, for messages of unknown length: the counts go first.
 template <class T>
-HaloExchange::Pair<T> HaloExchange::swap(const Pair<T>& send) const {
-  Pair<int> counts_out, counts_in;
-  for (int s : {kLeft, kRight}) {
-    counts_out[s] = {static_cast<int>(send[s].size())};
-    counts_in[s] = {0};  // stays 0 from MPI_PROC_NULL
-  }
+HaloExchange::PerPeer<T> HaloExchange::swap(const PerPeer<T>& send) const {
+  PerPeer<int> counts_out(peers_.size()), counts_in(peers_.size(), std::vector<int>(1, 0));
+  for (std::size_t k = 0; k < peers_.size(); ++k)
+    counts_out[k] = {static_cast<int>(send[k].size())};
   swap_known(counts_out, counts_in);
-  Pair<T> recv;
-  for (int s : {kLeft, kRight}) recv[s].resize(counts_in[s][0]);
+  PerPeer<T> recv(peers_.size());
+  for (std::size_t k = 0; k < peers_.size(); ++k) recv[k].resize(counts_in[k][0]);
   swap_known(send, recv);
   return recv;
 }
@@ -95,7 +111,7 @@ void HaloExchange::at(Point point, Solver& solver) {
   switch (point) {
     case kStepBegin:
       drop_halo(p);
-      migrate(p, 1);
+      migrate(p);
       build_halo(p);
       solver.push_host(true);
       return;
@@ -143,51 +159,70 @@ void HaloExchange::drop_halo(ParticleSet& p) {
   stale_ = true;
 }
 
-// Each pass moves every active particle outside this slab one rank towards its owner.
-// Inactive particles stay where they are: no neighbour stage reads them.
-void HaloExchange::migrate(ParticleSet& p, int passes) {
-  for (int pass = 0; pass < passes; ++pass) {
-    Pair<unsigned char> out;
-    std::vector<std::uint8_t> leaving(p.size(), 0);
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      if (!is_active(p.type[i])) continue;
-      const int owner = d_.owner(column_of(p.position[i], g_));
-      if (owner == rank_) continue;
-      pack_record(out[owner < rank_ ? kLeft : kRight], p, i);
-      leaving[i] = 1;
-    }
-    p.remove_marked(leaving);
-    for (const Records& side : swap(out))
-      for (std::size_t k = 0; k < record_count(side); ++k)
-        p.append_packed(side.data() + k * kParticleRecordBytes);
-  }
-}
-
-// Copies of the active particles in the slab's first and last columns go to the
-// neighbours, whose stencils reach one bucket into this slab. A fluid copy is kept as
-// kWall: the pair terms read wall and fluid neighbours alike, while predict, correct
-// and the speed reduction skip walls, so the copies never move on their own and the
-// halo never counts in dt.
-void HaloExchange::build_halo(ParticleSet& p) {
-  Pair<unsigned char> out;
-  for (auto& ids : sent_ids_) ids.clear();
-  const int first = d_.first_column(rank_), last = d_.end_column(rank_) - 1;
+// One pass: every active particle outside this box goes to its owner when that is a
+// peer (a particle moves less than a bucket in a step, so its owner is one), else to
+// the peer whose box lies nearest its bucket: the boxes of the peers cover the box grown
+// by one bucket, so that peer's box is nearer than this one, and passes repeated bring
+// every particle home. Inactive particles stay where they are: no neighbour stage reads
+// them. Returns the active particles here, after the pass, that another rank owns.
+long HaloExchange::migrate(ParticleSet& p) {
+  PerPeer<unsigned char> out(peers_.size());
+  std::vector<std::uint8_t> leaving(p.size(), 0);
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (!is_active(p.type[i])) continue;
-    const int column = column_of(p.position[i], g_);
-    for (int s : {kLeft, kRight}) {
-      if (peer_[s] == MPI_PROC_NULL || column != (s == kLeft ? first : last)) continue;
-      pack_record(out[s], p, i);
-      sent_ids_[s].push_back(p.id[i]);
+    const BucketCell c = cell_of(p.position[i], g_);
+    const int owner = d_.owner(c);
+    if (owner == rank_) continue;
+    int k = peer_index_[owner];
+    if (k < 0) {
+      int best = distance(d_.box(rank_), c);
+      for (std::size_t q = 0; q < peers_.size(); ++q) {
+        const int dq = distance(d_.box(peers_[q]), c);
+        if (dq < best) best = dq, k = int(q);
+      }
+      if (k < 0) continue;  // cannot happen with boxes that tile the grid
+    }
+    pack_record(out[k], p, i);
+    leaving[i] = 1;
+  }
+  p.remove_marked(leaving);
+  for (const Records& from : swap(out))
+    for (std::size_t k = 0; k < record_count(from); ++k)
+      p.append_packed(from.data() + k * kParticleRecordBytes);
+  long away = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    away += is_active(p.type[i]) && d_.owner(cell_of(p.position[i], g_)) != rank_;
+  return away;
+}
+
+// Copies of the active particles of this box that lie in a peer's box grown by one
+// bucket go to that peer, whose stencils reach one bucket into this box (a particle near
+// an edge or a corner goes to several). A fluid copy is kept as kWall: the pair terms
+// read wall and fluid neighbours alike, while predict, correct and the speed reduction
+// skip walls, so the copies never move on their own and the halo never counts in dt.
+void HaloExchange::build_halo(ParticleSet& p) {
+  PerPeer<unsigned char> out(peers_.size());
+  for (auto& ids : sent_ids_) ids.clear();
+  const BucketBox& own = d_.box(rank_);
+  BucketBox inner = own;  // buckets no peer's halo reaches
+  for (int a = 0; a < 3; ++a) inner.lo[a] += 1, inner.hi[a] -= 1;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_active(p.type[i])) continue;
+    const BucketCell c = cell_of(p.position[i], g_);
+    if (!own.contains(c) || inner.contains(c)) continue;
+    for (std::size_t k = 0; k < peers_.size(); ++k) {
+      if (!d_.box(peers_[k]).near(c)) continue;
+      pack_record(out[k], p, i);
+      sent_ids_[k].push_back(p.id[i]);
     }
   }
-  const Pair<unsigned char> in = swap(out);
-  for (int s : {kLeft, kRight})
-    for (std::size_t k = 0; k < record_count(in[s]); ++k) {
-      p.append_packed(in[s].data() + k * kParticleRecordBytes);
+  const PerPeer<unsigned char> in = swap(out);
+  for (std::size_t k = 0; k < peers_.size(); ++k)
+    for (std::size_t m = 0; m < record_count(in[k]); ++m) {
+      p.append_packed(in[k].data() + m * kParticleRecordBytes);
       if (is_fluid(p.type.back())) p.type.back() = kWall;
       is_halo_[p.id.back()] = 1;
-      halo_ids_[s].push_back(p.id.back());
+      halo_ids_[k].push_back(p.id.back());
     }
   stale_ = true;
 }
@@ -196,11 +231,11 @@ void HaloExchange::build_halo(ParticleSet& p) {
 void HaloExchange::resolve_slots(const ParticleSet& p) {
   if (!stale_) return;
   for (std::size_t i = 0; i < p.size(); ++i) slot_[p.id[i]] = static_cast<int>(i);
-  for (int s : {kLeft, kRight}) {
-    sent_slots_[s].clear();
-    halo_slots_[s].clear();
-    for (std::int64_t id : sent_ids_[s]) sent_slots_[s].push_back(slot_[id]);
-    for (std::int64_t id : halo_ids_[s]) halo_slots_[s].push_back(slot_[id]);
+  for (std::size_t k = 0; k < peers_.size(); ++k) {
+    sent_slots_[k].clear();
+    halo_slots_[k].clear();
+    for (std::int64_t id : sent_ids_[k]) sent_slots_[k].push_back(slot_[id]);
+    for (std::int64_t id : halo_ids_[k]) halo_slots_[k].push_back(slot_[id]);
   }
   stale_ = false;
 }
@@ -210,14 +245,15 @@ void HaloExchange::resolve_slots(const ParticleSet& p) {
 template <class T, class Get, class Set>
 void HaloExchange::refresh(Solver& solver, Get get, Set set) {
   resolve_slots(solver.local_particles());
-  Pair<T> out, in;
-  for (int s : {kLeft, kRight}) {
-    for (int i : sent_slots_[s]) out[s].push_back(get(i));
-    in[s].resize(halo_slots_[s].size());
+  PerPeer<T> out(peers_.size()), in(peers_.size());
+  for (std::size_t k = 0; k < peers_.size(); ++k) {
+    out[k].reserve(sent_slots_[k].size());
+    for (int i : sent_slots_[k]) out[k].push_back(get(i));
+    in[k].resize(halo_slots_[k].size());
   }
   swap_known(out, in);
-  for (int s : {kLeft, kRight})
-    for (std::size_t k = 0; k < in[s].size(); ++k) set(halo_slots_[s][k], in[s][k]);
+  for (std::size_t k = 0; k < peers_.size(); ++k)
+    for (std::size_t m = 0; m < in[k].size(); ++m) set(halo_slots_[k][m], in[k][m]);
   solver.push_host(false);
 }
 
@@ -226,15 +262,19 @@ std::vector<long> HaloExchange::rebalance(Solver& solver) {
   solver.pull_host();
   ParticleSet& p = solver.local_particles();
   drop_halo(p);
-  std::vector<long> counts = column_counts(p, g_);
-  MPI_Allreduce(MPI_IN_PLACE, counts.data(), static_cast<int>(counts.size()), MPI_LONG, MPI_SUM,
-                comm_);
-  Decomposition next = Decomposition::balanced(counts, d_.ranks());
-  const int passes = next.passes_from(d_);
-  d_ = std::move(next);
-  migrate(p, passes);
+  std::vector<long> work = bucket_work(p, g_);
+  MPI_Allreduce(MPI_IN_PLACE, work.data(), static_cast<int>(work.size()), MPI_LONG, MPI_SUM, comm_);
+  set_decomposition(Decomposition::make(d_.kind(), work, g_, d_.ranks()));
+  // Passes until every particle is home; each brings a straggler a bucket nearer.
+  const long limit = long(g_.nx) + g_.ny + g_.nz + 1;
+  for (long pass = 0;; ++pass) {
+    long away = migrate(p);
+    MPI_Allreduce(MPI_IN_PLACE, &away, 1, MPI_LONG, MPI_SUM, comm_);
+    if (away == 0) break;
+    if (pass >= limit) throw std::runtime_error("rebalance: particles did not reach their boxes");
+  }
   solver.push_host(true);
-  return counts;
+  return work;
 }
 
 ParticleSet HaloExchange::owned(Solver& solver) {

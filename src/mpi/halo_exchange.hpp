@@ -1,11 +1,12 @@
-// The step hooks of a rank: migration of particles between slabs, a one-bucket halo
-// of copies from the two neighbour ranks, its refresh before each neighbour stage, and
-// the global reductions. Only non-blocking point-to-point with the neighbours per step.
+// The step hooks of a rank: migration of particles between boxes, a one-bucket halo
+// of copies from the peer ranks (those whose boxes touch this rank's box grown by one
+// bucket: two for slabs, up to 26 for a 3D bisection), its refresh before each neighbour
+// stage, and the global reductions. Only non-blocking point-to-point with the peers per
+// step: one message per peer and field.
 #pragma once
 
 #include <mpi.h>
 
-#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -26,40 +27,44 @@ class HaloExchange : public StepHooks {
   void at(Point point, Solver& solver) override;
   double global_max(double local) override;
 
-  // Places the slabs anew by the particle count per bucket column (collective) and
-  // migrates; drops the halo, which the next kStepBegin rebuilds. Returns the counts.
+  // Places the boxes anew (same kind) by the particle work per bucket (collective) and
+  // migrates every particle to its new owner, wherever that is; drops the halo, which
+  // the next kStepBegin rebuilds. Returns the global work per bucket (bucket_work).
   std::vector<long> rebalance(Solver& solver);
   // Copies of the particles this rank owns (no halo copies).
   ParticleSet owned(Solver& solver);
 
   const Decomposition& decomposition() const { return d_; }
+  const std::vector<int>& peers() const { return peers_; }
   // Wall-clock seconds spent in the hooks and reductions since construction.
   double seconds() const { return seconds_; }
 
  private:
   template <class T>
-  using Pair = std::array<std::vector<T>, 2>;  // [0] left neighbour, [1] right neighbour
+  using PerPeer = std::vector<std::vector<T>>;  // [k]: to or from peers_[k]
 
+  void set_decomposition(Decomposition d);
   void drop_halo(ParticleSet& p);
-  void migrate(ParticleSet& p, int passes);
+  long migrate(ParticleSet& p);
   void build_halo(ParticleSet& p);
   void resolve_slots(const ParticleSet& p);
   template <class T, class Get, class Set>
   void refresh(Solver& solver, Get get, Set set);
   template <class T>
-  void swap_known(const Pair<T>& send, Pair<T>& recv) const;
+  void swap_known(const PerPeer<T>& send, PerPeer<T>& recv) const;
   template <class T>
-  Pair<T> swap(const Pair<T>& send) const;
+  PerPeer<T> swap(const PerPeer<T>& send) const;
 
   MPI_Comm comm_ = MPI_COMM_NULL;
   int rank_ = 0;
-  std::array<int, 2> peer_{};  // MPI_PROC_NULL at the ends of the row of slabs
   Decomposition d_;
+  std::vector<int> peers_;       // ascending ranks
+  std::vector<int> peer_index_;  // by rank: its k in peers_, -1 when not a peer
   GridGeometry g_;
   std::vector<std::uint8_t> is_halo_;  // by id
   std::vector<int> slot_;              // by id: local index after the latest sort
-  Pair<std::int64_t> sent_ids_, halo_ids_;
-  Pair<int> sent_slots_, halo_slots_;
+  PerPeer<std::int64_t> sent_ids_, halo_ids_;
+  PerPeer<int> sent_slots_, halo_slots_;
   bool stale_ = true;  // slots predate the latest sort
   double seconds_ = 0;
 };

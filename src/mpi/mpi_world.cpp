@@ -12,12 +12,13 @@
 namespace mps {
 namespace {
 
-// Slabs of bucket columns placed by particle work, a one-bucket halo from the two
-// neighbour slabs, re-balanced every kRebalanceEvery steps.
-class SlabPartition final : public Partition {
+// Boxes of buckets (a bisection or slabs) placed by particle work, a one-bucket halo from
+// the peer boxes, re-balanced every kRebalanceEvery steps.
+class BoxPartition final : public Partition {
  public:
-  SlabPartition(MPI_Comm comm, const PhysicsParams& physics, const ParticleSet& all)
-      : comm_(comm), grid_(physics), d_(balanced_decomposition(grid_, all, ranks(comm))) {
+  BoxPartition(MPI_Comm comm, const PhysicsParams& physics, DecompositionKind kind,
+               const ParticleSet& all)
+      : comm_(comm), grid_(physics), d_(decompose(kind, grid_, all, ranks(comm))) {
     std::int64_t ids = 0;
     for (std::int64_t id : all.id) ids = std::max(ids, id + 1);
     id_count_ = ids;
@@ -29,11 +30,11 @@ class SlabPartition final : public Partition {
   void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s); }
   std::string between_steps(Solver& s) override {
     if (s.step_count() == 0 || s.step_count() % kRebalanceEvery != 0) return "";
-    const std::vector<int> before = exchange_->decomposition().cuts();
-    const std::vector<long> counts = exchange_->rebalance(s);
-    if (exchange_->decomposition().cuts() == before) return "";
-    return "step " + std::to_string(s.step_count()) + ": slabs " +
-           exchange_->decomposition().describe(counts);
+    const Decomposition before = exchange_->decomposition();
+    const std::vector<long> work = exchange_->rebalance(s);
+    if (exchange_->decomposition() == before) return "";
+    return "step " + std::to_string(s.step_count()) + ": " +
+           exchange_->decomposition().describe(work, grid_.geometry());
   }
   const ParticleSet& gather_output(Solver& s) override {
     exchange_->at(StepHooks::kStepBegin, s);  // a fresh halo: full neighbourhoods
@@ -42,9 +43,10 @@ class SlabPartition final : public Partition {
     return gathered_;
   }
   std::string describe(Solver& s) override {
-    std::vector<long> counts = column_counts(exchange_->owned(s), grid_.geometry());
-    MPI_Allreduce(MPI_IN_PLACE, counts.data(), int(counts.size()), MPI_LONG, MPI_SUM, comm_);
-    return exchange_->decomposition().describe(counts) + " (rebalanced every " +
+    std::vector<long> work = bucket_work(exchange_->owned(s), grid_.geometry());
+    MPI_Allreduce(MPI_IN_PLACE, work.data(), int(work.size()), MPI_LONG, MPI_SUM, comm_);
+    return std::string(to_string(exchange_->decomposition().kind())) + ", " +
+           exchange_->decomposition().describe(work, grid_.geometry()) + " (rebalanced every " +
            std::to_string(kRebalanceEvery) + " steps)";
   }
   double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
@@ -86,9 +88,9 @@ long MpiWorld::sum(long value) {
   return value;
 }
 
-std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics,
+std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics, DecompositionKind kind,
                                                const ParticleSet& all) {
-  if (size_ == 1) return World::partition(physics, all);
+  if (size_ == 1) return World::partition(physics, kind, all);
   // The extrapolated wall pressure reads fluid pressures beyond a halo wall particle's
   // reach; it would need its own exchange after the density stage.
   if (physics.wall_pressure != WallPressure::kNumberDensity)
@@ -99,7 +101,7 @@ std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics,
     throw std::runtime_error(std::string("output.pressure = \"") +
                              to_string(physics.output_pressure) +
                              "\" runs on one rank only (not implemented over several ranks yet)");
-  return std::make_unique<SlabPartition>(comm_, physics, all);
+  return std::make_unique<BoxPartition>(comm_, physics, kind, all);
 }
 
 }  // namespace mps

@@ -1,5 +1,6 @@
-// The world of an `mpirun` run: the ranks of a communicator, and slabs of bucket
-// columns as each rank's partition (halo_exchange.hpp).
+// The world of an `mpirun` run: the ranks of a communicator, and a box of buckets (a
+// bisection's box or a slab of bucket columns) as each rank's partition
+// (halo_exchange.hpp).
 #pragma once
 
 #include <mpi.h>
@@ -10,7 +11,7 @@
 
 namespace mps {
 
-// Steps between two placements of the slabs by particle work.
+// Steps between two placements of the boxes by particle work.
 constexpr long kRebalanceEvery = 100;
 
 class MpiWorld final : public World {
@@ -22,7 +23,7 @@ class MpiWorld final : public World {
   int first_failing(bool failed) override;
   void max(std::vector<double>& values) override;
   long sum(long value) override;
-  std::unique_ptr<Partition> partition(const PhysicsParams& physics,
+  std::unique_ptr<Partition> partition(const PhysicsParams& physics, DecompositionKind kind,
                                        const ParticleSet& all) override;
 
  private:

@@ -12,6 +12,15 @@ Decomposition balanced_decomposition(const Case& c, int ranks) {
   return balanced_decomposition(BucketGrid(c.physics), c.particles, ranks);
 }
 
+Decomposition decompose(DecompositionKind kind, const BucketGrid& grid, const ParticleSet& all,
+                        int ranks) {
+  return Decomposition::make(kind, bucket_work(all, grid.geometry()), grid.geometry(), ranks);
+}
+
+Decomposition decompose(DecompositionKind kind, const Case& c, int ranks) {
+  return decompose(kind, BucketGrid(c.physics), c.particles, ranks);
+}
+
 std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, int rank,
                                          Backend backend, const SolverOptions& options) {
   const BucketGrid grid(c.physics);

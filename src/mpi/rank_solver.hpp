@@ -1,4 +1,4 @@
-// One rank's part of a decomposed case: its slab's particles in a solver whose step
+// One rank's part of a decomposed case: its box's particles in a solver whose step
 // hooks are a HaloExchange.
 #pragma once
 
@@ -15,9 +15,13 @@ namespace mps {
 // The slabs of the particles balanced by work over `ranks` ranks.
 Decomposition balanced_decomposition(const BucketGrid& grid, const ParticleSet& all, int ranks);
 Decomposition balanced_decomposition(const Case& c, int ranks);
+// Slabs or a bisection of the particles' work over `ranks` ranks.
+Decomposition decompose(DecompositionKind kind, const BucketGrid& grid, const ParticleSet& all,
+                        int ranks);
+Decomposition decompose(DecompositionKind kind, const Case& c, int ranks);
 
 // Not collective (a rank may fail alone: agree before going on). c: the whole case,
-// which every rank generates; the solver holds the particles of rank's slab.
+// which every rank generates; the solver holds the particles of rank's box.
 std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, int rank,
                                          Backend backend, const SolverOptions& options);
 

@@ -74,12 +74,6 @@ TEST(Decomposition, BalancedByCountWithAColumnEach) {
             (std::vector<int>{0, 1, 2, 3, 8}));
 }
 
-TEST(Decomposition, MigrationPassesFromOldCuts) {
-  const Decomposition before(std::vector<int>{0, 2, 5, 8}), after(std::vector<int>{0, 6, 7, 8});
-  EXPECT_EQ(after.passes_from(before), 2);  // column 5 goes from rank 2 to rank 0
-  EXPECT_EQ(before.passes_from(before), 1);
-}
-
 TEST(HaloExchange, HoldsOwnSlabAndOneColumnEachSide) {
   Rank r;
   r.ex->at(StepHooks::kStepBegin, *r.s);
@@ -150,7 +144,7 @@ TEST(HaloExchange, RebalanceFollowsTheParticles) {
   std::unique_ptr<Solver> s = make_rank_solver(c, d, world_rank(), Backend::kCpu, one_thread());
   std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, *s);
   ex->at(StepHooks::kStepBegin, *s);  // the halo must not count
-  const std::vector<long> counts = ex->rebalance(*s);
+  const std::vector<long> counts = column_sums(ex->rebalance(*s), s->grid().geometry());
   EXPECT_EQ(counts[1], 3 + 1 + 40);  // fluid 3, walls 1
   const Decomposition want = balanced_decomposition(c, world_size());
   ASSERT_EQ(ex->decomposition().cuts(), want.cuts());
