@@ -5,3 +5,9 @@ target_link_libraries(mpsflow-bench PRIVATE mps_app)
 add_executable(mpsflow-generate-bench generate_bench.cpp)
 target_compile_options(mpsflow-generate-bench PRIVATE ${MPS_WARNINGS})
 target_link_libraries(mpsflow-generate-bench PRIVATE mps_core)
+
+# Serial: the decomposition alone, no MPI needed (docs/scaling.md).
+add_executable(mpsflow-halo-volume halo_volume.cpp ${CMAKE_SOURCE_DIR}/src/mpi/decomposition.cpp)
+target_include_directories(mpsflow-halo-volume PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_compile_options(mpsflow-halo-volume PRIVATE ${MPS_WARNINGS})
+target_link_libraries(mpsflow-halo-volume PRIVATE mps_core)

@@ -1,10 +1,16 @@
 // A checkpoint written by some ranks restarts on any number of ranks (the one run
 // driver, app/runner.hpp): 2 ranks write it at step 150, then all ranks of the world
 // (2, 3 or 4) and a single rank each continue it to step 300, and both match the
-// uninterrupted single-rank run within the rank-equivalence tolerance.
+// uninterrupted single-rank run within the rank-equivalence tolerance. The case names
+// parallel.decomposition = "bisection" (--set), which the restart keeps: the boxes of
+// the bisection are placed anew for the new rank count; one rank says in run.log that
+// the key has no effect there.
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include "app/runner.hpp"
 #include "mpi/mpi_world.hpp"
@@ -29,6 +35,11 @@ RunOptions options(const std::string& out) {
   return o;
 }
 
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 ParticleSet read_state(const fs::path& checkpoint) {
   ParticleSet p;
   CheckpointState st;
@@ -50,6 +61,7 @@ TEST(RestartRanks, TwoRankCheckpointContinuesOnAnyRankCount) {
   if (pair != MPI_COMM_NULL) {
     RunOptions o = options(first.string());
     o.case_path = case_path;
+    o.overrides = {"parallel.decomposition=\"bisection\""};
     o.max_steps = kCheckpointStep;
     MpiWorld two(pair);
     EXPECT_EQ(run_case(o, two), 0);
@@ -64,9 +76,14 @@ TEST(RestartRanks, TwoRankCheckpointContinuesOnAnyRankCount) {
   MpiWorld all(MPI_COMM_WORLD);
   EXPECT_EQ(run_case(o, all), 0);
   if (world_rank() != 0) return;
+  EXPECT_NE(read_text(many / "run.log").find("parts     bisection, boxes ["), std::string::npos);
 
   o.out_dir = one.string();
   EXPECT_EQ(run_case(o), 0);
+  EXPECT_NE(
+      read_text(one / "run.log")
+          .find("ranks     1: parallel.decomposition = \"bisection\" has no effect on one rank"),
+      std::string::npos);
 
   const Case c = load_case(case_path);
   const ParticleSet want = run_single(c, kEndStep);

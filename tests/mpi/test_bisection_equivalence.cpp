@@ -1,0 +1,131 @@
+// A bisection run on 2, 3 or 4 ranks against one rank, both schemes, through a dam
+// break's violent phase, particle by particle (by id), re-balanced every 100 steps.
+//
+// The tolerance. Splitting the particles over ranks changes nothing but the order of
+// the neighbour sums (halo copies and migrated particles sit elsewhere in a bucket's
+// list), so the ranks must stay as close to one rank as another summation order on one
+// rank does. That rounding-only spread is measured here on rank 0 at every comparison:
+// the same case on one rank with its particles given in reverse and in shuffled order
+// (the counting sort by bucket keeps the given order inside a bucket, so every sum runs
+// in another order). It grows with the flow's chaos, from about 1e-4 l0 at step 500 to
+// tens of l0 once the front has hit the far wall and splashes (step 2500 on), where
+// single particles of the spray go different ways. Measured at 2 to 4 ranks the rank
+// difference stayed between 0 and 1.2 times that spread, both the largest and the RMS
+// difference; the test allows 4 times the larger of the two orders' spreads (largest and
+// RMS) at every 500 steps, and no more particles of another type (left the domain) than
+// 4 times theirs plus 2. A halo or migration error shows from the first steps, far
+// above the 1e-4 l0 of the early spread.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+#include <random>
+
+#include "mpi_support.hpp"
+#include "physics/pair_terms.hpp"
+
+namespace mps::test {
+namespace {
+
+constexpr long kSteps = 3000, kCompareEvery = 500, kRebalanceEvery = 100;
+constexpr double kFactor = 4;
+
+// dambreak_2d shrunk: a 0.1 x 0.15 m column in a 0.25 x 0.2 m tank (600 fluid and about
+// 750 wall and dummy particles), so that the water dominates the work and every cut of
+// the bisection passes through it at 2, 3 and 4 ranks. 3000 steps (0.2 s): the front
+// hits the far wall at about 0.1 s, runs up it and falls back.
+Case shrunk_dambreak(const char* scheme) {
+  return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
+                   {"tank.interior=[0.25,0.2]", "fluid.size=[0.1,0.15]",
+                    std::string("case.scheme=\"") + scheme + "\""});
+}
+
+struct Spread {
+  double max = 0, rms = 0;  // [m]
+  long types = 0;
+};
+
+Spread spread(const ParticleSet& got, const ParticleSet& want) {
+  Spread s;
+  double sum = 0;
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    const double d = std::sqrt(double(norm2(got.position[i] - want.position[i])));
+    s.max = std::max(s.max, d);
+    sum += d * d;
+    s.types += got.type[i] != want.type[i];
+  }
+  s.rms = std::sqrt(sum / double(want.size()));
+  return s;
+}
+
+std::unique_ptr<Solver> one_rank_in_order(const Case& c, const std::vector<std::size_t>& order) {
+  Case r = c;
+  r.particles.reorder(order);
+  return std::make_unique<Solver>(r, one_thread());
+}
+
+void expect_equivalent(const char* scheme) {
+  const Case c = shrunk_dambreak(scheme);
+  const double l0 = c.physics.l0;
+  const Decomposition d = decompose(DecompositionKind::kBisection, c, world_size());
+  std::unique_ptr<Solver> s = make_rank_solver(c, d, world_rank(), Backend::kCpu, one_thread());
+  EXPECT_GT(s->local_particles().count(kFluid), 0u)
+      << "rank " << world_rank() << " owns no fluid: a cut misses the water";
+  std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, *s);
+  const GridGeometry g = s->grid().geometry();
+  if (world_rank() == 0)
+    std::printf("%s, %d ranks: %s\n", scheme, world_size(),
+                d.describe(bucket_work(c.particles, g), g).c_str());
+
+  // Rank 0 also steps the reference and the two other orders on one rank.
+  std::unique_ptr<Solver> one, reversed, shuffled;
+  if (world_rank() == 0) {
+    std::vector<std::size_t> order(c.particles.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    one = one_rank_in_order(c, order);
+    std::reverse(order.begin(), order.end());
+    reversed = one_rank_in_order(c, order);
+    std::shuffle(order.begin(), order.end(), std::mt19937(15));
+    shuffled = one_rank_in_order(c, order);
+  }
+  for (long k = 1; k <= kSteps; ++k) {
+    if (k > 1 && (k - 1) % kRebalanceEvery == 0) ex->rebalance(*s);
+    s->step();
+    if (one) one->step(), reversed->step(), shuffled->step();
+    if (k % kCompareEvery != 0) continue;
+    const ParticleSet got = gather_particles(MPI_COMM_WORLD, ex->owned(*s));
+    if (world_rank() != 0) continue;
+    expect_ids_complete(got, c.particles.size());
+    const ParticleSet want = by_id(one->host_particles());
+    const Spread ranks = spread(got, want);
+    const Spread a = spread(by_id(reversed->host_particles()), want);
+    const Spread b = spread(by_id(shuffled->host_particles()), want);
+    const Spread order{std::max(a.max, b.max), std::max(a.rms, b.rms), std::max(a.types, b.types)};
+    std::printf(
+        "  step %4ld: ranks %.3g l0 (rms %.3g), other orders %.3g l0 (rms %.3g), "
+        "types %ld / %ld\n",
+        k, ranks.max / l0, ranks.rms / l0, order.max / l0, order.rms / l0, ranks.types,
+        order.types);
+    SCOPED_TRACE("step " + std::to_string(k));
+    EXPECT_LE(ranks.max, kFactor * std::max(order.max, 1e-6 * l0));
+    EXPECT_LE(ranks.rms, kFactor * std::max(order.rms, 1e-7 * l0));
+    EXPECT_LE(ranks.types, long(kFactor) * order.types + 2);
+    EXPECT_EQ(got.size() - got.count(kInactive), std::size_t(one->active_count()));
+  }
+  if (world_rank() == 0)
+    std::printf("  after: %s\n",
+                ex->decomposition().describe(bucket_work(one->host_particles(), g), g).c_str());
+}
+
+TEST(BisectionEquivalence, PFlowThroughTheViolentPhase) {
+  expect_equivalent("pflow");
+}
+
+TEST(BisectionEquivalence, TextbookThroughTheViolentPhase) {
+  expect_equivalent("textbook");
+}
+
+}  // namespace
+}  // namespace mps::test
