@@ -15,12 +15,13 @@ struct Scenario {
   const char* file;
   long steps;
   double tolerance_l0;  // largest position difference allowed, in units of l0
+  DecompositionKind kind = DecompositionKind::kSlabs;
 };
 
 void expect_equivalent(const Scenario& sc) {
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + sc.file);
   const ParticleSet want = world_rank() == 0 ? run_single(c, sc.steps) : ParticleSet{};
-  const Decomposition d = balanced_decomposition(c, world_size());
+  const Decomposition d = decompose(sc.kind, c, world_size());
   const ParticleSet got = run_decomposed(c, d, sc.steps, 50);
   if (world_rank() != 0) return;
   expect_ids_complete(got, c.particles.size());
@@ -28,12 +29,17 @@ void expect_equivalent(const Scenario& sc) {
   EXPECT_EQ(diff.type_mismatches, 0);
   EXPECT_EQ(got.size() - got.count(kInactive), want.size() - want.count(kInactive));
   EXPECT_LE(diff.max_position, sc.tolerance_l0 * c.physics.l0);
-  std::printf("%s, %d ranks, %ld steps: largest position difference %.3g l0\n", sc.file,
-              world_size(), sc.steps, diff.max_position / c.physics.l0);
+  std::printf("%s, %d ranks (%s), %ld steps: largest position difference %.3g l0\n", sc.file,
+              world_size(), to_string(sc.kind), sc.steps, diff.max_position / c.physics.l0);
 }
 
 TEST(RankEquivalence, DambreakSmall) {
   expect_equivalent({"dambreak_small.toml", 200, 1e-3});
+}
+
+// 3D boxes: cut along x and z, with edge peers at 4 ranks.
+TEST(RankEquivalence, DambreakSmallBisection) {
+  expect_equivalent({"dambreak_small.toml", 200, 1e-3, DecompositionKind::kBisection});
 }
 
 TEST(RankEquivalence, Dambreak2d) {
@@ -44,6 +50,10 @@ TEST(RankEquivalence, Dambreak2d) {
 // migrate between slabs as they move, and every rank moves its halo copies alike.
 TEST(RankEquivalence, Sloshing2dMovingTank) {
   expect_equivalent({"sloshing2d.toml", 800, 1e-2});
+}
+
+TEST(RankEquivalence, Sloshing2dMovingTankBisection) {
+  expect_equivalent({"sloshing2d.toml", 800, 1e-2, DecompositionKind::kBisection});
 }
 
 }  // namespace
