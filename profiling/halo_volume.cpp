@@ -3,7 +3,8 @@
 // as HaloExchange builds them: the active particles of other boxes within one bucket of
 // a rank's box), the peers per rank (max) and the load imbalance (max work / mean work,
 // fluid 3, wall and dummy 1).
-// usage: mpsflow-halo-volume CASE.toml [RANKS ...] [--set key=value ...]  (default 4 8 16)
+// usage: mpsflow-halo-volume CASE.toml [RANKS ...] [--set key=value ...] [--boxes]
+// (default ranks 4 8 16; --boxes: each decomposition's boxes and work after the table)
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
@@ -47,8 +48,11 @@ int main(int argc, char** argv) {
   }
   std::vector<int> ranks;
   std::vector<std::string> overrides;
+  bool boxes = false;
   for (int k = 2; k < argc; ++k) {
-    if (std::strcmp(argv[k], "--set") == 0 && k + 1 < argc) {
+    if (std::strcmp(argv[k], "--boxes") == 0) {
+      boxes = true;
+    } else if (std::strcmp(argv[k], "--set") == 0 && k + 1 < argc) {
       overrides.emplace_back(argv[++k]);
     } else {
       ranks.push_back(std::atoi(argv[k]));
@@ -73,6 +77,12 @@ int main(int argc, char** argv) {
                     row.halo_total, row.peers_max, row.imbalance);
       }
     }
+    if (boxes)
+      for (int n : ranks)
+        for (mps::DecompositionKind kind :
+             {mps::DecompositionKind::kSlabs, mps::DecompositionKind::kBisection})
+          std::printf("\n%d ranks, %s: %s\n", n, mps::to_string(kind),
+                      mps::Decomposition::make(kind, work, g, n).describe(work, g).c_str());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;
