@@ -28,11 +28,7 @@ Row measure(const mps::Decomposition& d, const mps::ParticleSet& p, const mps::G
   const std::vector<long> halo = mps::halo_counts(p, d, g);
   row.halo_max = *std::max_element(halo.begin(), halo.end());
   row.halo_total = std::accumulate(halo.begin(), halo.end(), 0L);
-  std::vector<long> work(d.ranks(), 0);
-  const std::vector<long> bucket = mps::bucket_work(p, g);
-  for (int z = 0; z < g.nz; ++z)
-    for (int y = 0; y < g.ny; ++y)
-      for (int x = 0; x < g.nx; ++x) work[d.owner({x, y, z})] += bucket[x + g.nx * (y + g.ny * z)];
+  const std::vector<long> work = d.rank_work(mps::bucket_work(p, g), g);
   const double mean = double(std::accumulate(work.begin(), work.end(), 0L)) / d.ranks();
   row.imbalance = double(*std::max_element(work.begin(), work.end())) / mean;
   for (int r = 0; r < d.ranks(); ++r) row.peers_max = std::max(row.peers_max, d.peers(r).size());
@@ -77,12 +73,16 @@ int main(int argc, char** argv) {
                     row.halo_total, row.peers_max, row.imbalance);
       }
     }
-    if (boxes)
-      for (int n : ranks)
+    if (boxes) {
+      for (int n : ranks) {
         for (mps::DecompositionKind kind :
-             {mps::DecompositionKind::kSlabs, mps::DecompositionKind::kBisection})
+             {mps::DecompositionKind::kSlabs, mps::DecompositionKind::kBisection}) {
+          const mps::Decomposition d = mps::Decomposition::make(kind, work, g, n);
           std::printf("\n%d ranks, %s: %s\n", n, mps::to_string(kind),
-                      mps::Decomposition::make(kind, work, g, n).describe(work, g).c_str());
+                      d.describe(d.rank_work(work, g)).c_str());
+        }
+      }
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;

@@ -124,64 +124,164 @@ Decomposition Decomposition::balanced(const std::vector<long>& counts, int ranks
   return Decomposition(std::move(cuts));
 }
 
-Decomposition Decomposition::bisection(const std::vector<long>& work, const GridGeometry& g,
-                                       int ranks) {
+Decomposition Decomposition::bisection(const SliceWork& slices, const GridGeometry& g, int ranks) {
   if (ranks < 1 || long(g.nx) * g.ny * g.nz < ranks)
     throw std::invalid_argument("cannot split " + std::to_string(long(g.nx) * g.ny * g.nz) +
                                 " buckets into " + std::to_string(ranks) +
                                 " boxes of at least one bucket");
-  if (work.size() != std::size_t(g.num_buckets()))
-    throw std::invalid_argument("bucket work of the wrong size");
   Decomposition d;
   d.kind_ = DecompositionKind::kBisection;
+  d.three_d_ = g.nz > 1;
   d.boxes_.resize(ranks);
-  d.root_ = d.bisect({{0, 0, 0}, {g.nx, g.ny, g.nz}}, 0, ranks, work, g);
+  // A box still to place: its ranks [first, first + count), and where the tree points to
+  // it (the root, or the below or above side of a node).
+  struct Item {
+    BucketBox box;
+    int first, count;
+    int parent;  // node, -1 for the root
+    bool above;
+  };
+  auto link = [&](const Item& item, int code) {
+    if (item.parent < 0) {
+      d.root_ = code;
+    } else {
+      (item.above ? d.nodes_[item.parent].above : d.nodes_[item.parent].below) = code;
+    }
+  };
+  // While a level is asked about, its boxes hang in the tree as codes below every rank's.
+  const int pending = ~ranks;
+  std::vector<Item> level{{{{0, 0, 0}, {g.nx, g.ny, g.nz}}, 0, ranks, -1, false}};
+  while (!level.empty()) {
+    std::vector<Item> split;
+    std::vector<SliceRequest> requests;
+    std::vector<std::array<int, 2>> range;  // the cut's bounds along the request's axis
+    for (const Item& item : level) {
+      if (item.count == 1) {
+        d.boxes_[item.first] = item.box;
+        link(item, ~item.first);
+        continue;
+      }
+      const int lower = item.count / 2, upper = item.count - lower;
+      std::array<int, 3> axes{0, 1, 2};
+      std::stable_sort(axes.begin(), axes.end(), [&](int x, int y) {
+        return item.box.hi[x] - item.box.lo[x] > item.box.hi[y] - item.box.lo[y];
+      });
+      int chosen = -1, lo = 0, hi = 0;
+      for (int axis : axes) {
+        const int width = item.box.hi[axis] - item.box.lo[axis];
+        const long section = item.box.volume() / width;
+        // each side keeps at least a bucket per rank
+        lo = int((lower + section - 1) / section);
+        hi = width - int((upper + section - 1) / section);
+        if (width >= 2 && lo <= hi) {
+          chosen = axis;
+          break;
+        }
+      }
+      if (chosen < 0)
+        throw std::invalid_argument("cannot split a box of " + std::to_string(item.box.volume()) +
+                                    " buckets into " + std::to_string(item.count) + " boxes");
+      link(item, pending - int(split.size()));
+      split.push_back(item);
+      requests.push_back({item.box, chosen});
+      range.push_back({lo, hi});
+    }
+    if (split.empty()) break;
+    const Locate locate = [&](const BucketCell& c) {
+      int n = d.root_;
+      while (n >= 0) {
+        const Node& node = d.nodes_[n];
+        n = c[node.axis] < node.cut ? node.below : node.above;
+      }
+      return n <= pending ? pending - n : -1;
+    };
+    const std::vector<long> work = slices(requests, locate);
+    std::vector<Item> next;
+    std::size_t offset = 0;
+    for (std::size_t k = 0; k < split.size(); ++k) {
+      const Item& item = split[k];
+      const int axis = requests[k].axis;
+      const int width = item.box.hi[axis] - item.box.lo[axis];
+      if (offset + width > work.size()) throw std::logic_error("bisection: too little slice work");
+      const std::vector<long> mine(work.begin() + long(offset),
+                                   work.begin() + long(offset + width));
+      offset += width;
+      const int lower = item.count / 2;
+      const long total = std::accumulate(mine.begin(), mine.end(), 0L);
+      const int cut =
+          total == 0 ? std::clamp(int(long(width) * lower / item.count), range[k][0], range[k][1])
+                     : nearest_cut(mine, (total * lower + item.count / 2) / item.count, range[k][0],
+                                   range[k][1]);
+      d.nodes_.push_back({axis, item.box.lo[axis] + cut, 0, 0});
+      const int node = static_cast<int>(d.nodes_.size()) - 1;
+      link(item, node);
+      BucketBox below = item.box, above = item.box;
+      below.hi[axis] = above.lo[axis] = item.box.lo[axis] + cut;
+      next.push_back({below, item.first, lower, node, false});
+      next.push_back({above, item.first + lower, item.count - lower, node, true});
+    }
+    level = std::move(next);
+  }
   return d;
 }
 
-// Splits box over the ranks [first_rank, first_rank + ranks); returns its tree node.
-int Decomposition::bisect(const BucketBox& box, int first_rank, int ranks,
-                          const std::vector<long>& work, const GridGeometry& g) {
-  if (ranks == 1) {
-    boxes_[first_rank] = box;
-    return ~first_rank;
-  }
-  const int lower = ranks / 2, upper = ranks - lower;
-  std::array<int, 3> axes{0, 1, 2};
-  std::stable_sort(axes.begin(), axes.end(),
-                   [&](int a, int b) { return box.hi[a] - box.lo[a] > box.hi[b] - box.lo[b]; });
-  for (int axis : axes) {
-    const int width = box.hi[axis] - box.lo[axis];
-    const long section = box.volume() / width;
-    // each side keeps at least a bucket per rank
-    const int lo = int((lower + section - 1) / section);
-    const int hi = width - int((upper + section - 1) / section);
-    if (width < 2 || lo > hi) continue;
-    std::vector<long> slices(width, 0);
-    for (int z = box.lo[2]; z < box.hi[2]; ++z)
-      for (int y = box.lo[1]; y < box.hi[1]; ++y)
-        for (int x = box.lo[0]; x < box.hi[0]; ++x) {
-          const BucketCell c{x, y, z};
-          slices[c[axis] - box.lo[axis]] += work[bucket_index(x, y, z, g)];
+Decomposition Decomposition::bisection(const std::vector<long>& work, const GridGeometry& g,
+                                       int ranks) {
+  if (work.size() != std::size_t(g.num_buckets()))
+    throw std::invalid_argument("bucket work of the wrong size");
+  return bisection(
+      [&](const std::vector<SliceRequest>& requests, const Locate&) {
+        std::vector<long> out;
+        for (const SliceRequest& q : requests) {
+          std::vector<long> slices(q.box.hi[q.axis] - q.box.lo[q.axis], 0);
+          for (int z = q.box.lo[2]; z < q.box.hi[2]; ++z)
+            for (int y = q.box.lo[1]; y < q.box.hi[1]; ++y)
+              for (int x = q.box.lo[0]; x < q.box.hi[0]; ++x) {
+                const BucketCell c{x, y, z};
+                slices[c[q.axis] - q.box.lo[q.axis]] += work[bucket_index(x, y, z, g)];
+              }
+          out.insert(out.end(), slices.begin(), slices.end());
         }
-    const long total = std::accumulate(slices.begin(), slices.end(), 0L);
-    const int k = total == 0 ? std::clamp(int(long(width) * lower / ranks), lo, hi)
-                             : nearest_cut(slices, (total * lower + ranks / 2) / ranks, lo, hi);
-    BucketBox below = box, above = box;
-    below.hi[axis] = above.lo[axis] = box.lo[axis] + k;
-    const int b = bisect(below, first_rank, lower, work, g);
-    const int a = bisect(above, first_rank + lower, upper, work, g);
-    nodes_.push_back({axis, box.lo[axis] + k, b, a});
-    return static_cast<int>(nodes_.size()) - 1;
+        return out;
+      },
+      g, ranks);
+}
+
+Decomposition Decomposition::bisection(const ParticleSet& p, const GridGeometry& g, int ranks) {
+  return bisection([&](const std::vector<SliceRequest>& requests,
+                       const Locate& locate) { return bisection_slices(p, g, requests, locate); },
+                   g, ranks);
+}
+
+std::vector<long> bisection_slices(const ParticleSet& p, const GridGeometry& g,
+                                   const std::vector<SliceRequest>& requests,
+                                   const Locate& locate) {
+  std::vector<std::size_t> offset(requests.size() + 1, 0);
+  for (std::size_t k = 0; k < requests.size(); ++k)
+    offset[k + 1] = offset[k] + std::size_t(requests[k].box.hi[requests[k].axis] -
+                                            requests[k].box.lo[requests[k].axis]);
+  std::vector<long> out(offset.back(), 0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_active(p.type[i])) continue;
+    const BucketCell c = cell_of(p.position[i], g);
+    const int k = locate(c);
+    if (k < 0) continue;
+    const SliceRequest& q = requests[k];
+    out[offset[k] + std::size_t(c[q.axis] - q.box.lo[q.axis])] += is_fluid(p.type[i]) ? 3 : 1;
   }
-  throw std::invalid_argument("cannot split a box of " + std::to_string(box.volume()) +
-                              " buckets into " + std::to_string(ranks) + " boxes");
+  return out;
 }
 
 Decomposition Decomposition::make(DecompositionKind kind, const std::vector<long>& work,
                                   const GridGeometry& g, int ranks) {
   if (kind == DecompositionKind::kSlabs) return balanced(column_sums(work, g), ranks);
   return bisection(work, g, ranks);
+}
+
+Decomposition Decomposition::make(DecompositionKind kind, const ParticleSet& p,
+                                  const GridGeometry& g, int ranks) {
+  if (kind == DecompositionKind::kSlabs) return balanced(column_counts(p, g), ranks);
+  return bisection(p, g, ranks);
 }
 
 int Decomposition::owner(const BucketCell& c) const {
@@ -200,31 +300,31 @@ std::vector<int> Decomposition::peers(int rank) const {
   return out;
 }
 
-std::string Decomposition::describe(const std::vector<long>& work, const GridGeometry& g) const {
+std::string Decomposition::describe(const std::vector<long>& work) const {
   std::ostringstream s;
-  if (kind_ == DecompositionKind::kSlabs) {
-    const std::vector<long> counts = column_sums(work, g);
-    s << "x columns";
-    for (int r = 0; r < ranks(); ++r) {
-      long n = 0;
-      for (int c = first_column(r); c < end_column(r) && c < int(counts.size()); ++c)
-        n += counts[c];
-      s << " [" << first_column(r) << "," << end_column(r) << ") " << n;
-    }
-    return s.str();
-  }
-  s << "boxes";
+  s << (kind_ == DecompositionKind::kSlabs ? "x columns" : "boxes");
   for (int r = 0; r < ranks(); ++r) {
     const BucketBox& b = boxes_[r];
-    long n = 0;
-    for (int z = b.lo[2]; z < b.hi[2]; ++z)
-      for (int y = b.lo[1]; y < b.hi[1]; ++y)
-        for (int x = b.lo[0]; x < b.hi[0]; ++x) n += work[bucket_index(x, y, z, g)];
+    const long n = r < int(work.size()) ? work[r] : 0;
+    if (kind_ == DecompositionKind::kSlabs) {
+      s << " [" << b.lo[0] << "," << b.hi[0] << ") " << n;
+      continue;
+    }
     s << " [" << b.lo[0] << "," << b.hi[0] << ")x[" << b.lo[1] << "," << b.hi[1] << ")";
-    if (g.nz > 1) s << "x[" << b.lo[2] << "," << b.hi[2] << ")";
+    if (three_d_) s << "x[" << b.lo[2] << "," << b.hi[2] << ")";
     s << " " << n;
   }
   return s.str();
+}
+
+std::vector<long> Decomposition::rank_work(const std::vector<long>& bucket_work,
+                                           const GridGeometry& g) const {
+  std::vector<long> work(ranks(), 0);
+  for (int z = 0; z < g.nz; ++z)
+    for (int y = 0; y < g.ny; ++y)
+      for (int x = 0; x < g.nx; ++x)
+        work[owner({x, y, z})] += bucket_work[bucket_index(x, y, z, g)];
+  return work;
 }
 
 std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g) {

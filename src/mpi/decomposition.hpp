@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,22 @@ struct BucketBox {
   bool operator==(const BucketBox&) const = default;
 };
 
+// What a bisection asks at each level: the work in every bucket slice of `box` across
+// `axis`, for each request, one after the other (box width along axis numbers each).
+// locate(c): the request whose box holds bucket c, -1 when none does.
+struct SliceRequest {
+  BucketBox box;
+  int axis;
+};
+using Locate = std::function<int(const BucketCell&)>;
+using SliceWork =
+    std::function<std::vector<long>(const std::vector<SliceRequest>&, const Locate& locate)>;
+
+// The slice work of the particles p (fluid 3, wall and dummy 1, inactive 0): a SliceWork
+// over this process's particles, in O(p.size()) per level.
+std::vector<long> bisection_slices(const ParticleSet& p, const GridGeometry& g,
+                                   const std::vector<SliceRequest>& requests, const Locate& locate);
+
 // Rank r owns the buckets of box(r); the boxes tile the grid and each is at least one
 // bucket wide on every axis, so a one-bucket halo comes from the ranks whose boxes touch
 // this one (peers(r): 2 for slabs, up to 8 in 2D and 26 in 3D for a bisection).
@@ -46,10 +63,18 @@ class Decomposition {
   // Recursive coordinate bisection of the grid g: the longest axis of a box (in buckets;
   // ties go to x, then y) is cut where the work on the lower side comes nearest
   // lower/ranks of the box's work, lower = ranks / 2 of its ranks going there; another
-  // axis when that one cannot give every rank a bucket. work: bucket_work. Throws
-  // std::invalid_argument when the grid has fewer buckets than ranks.
+  // axis when that one cannot give every rank a bucket. The boxes are split a level at a
+  // time: `slices` answers a level's requests at once (bisection_slices, or the same
+  // summed over the ranks). Throws std::invalid_argument when the grid has fewer buckets
+  // than ranks.
+  static Decomposition bisection(const SliceWork& slices, const GridGeometry& g, int ranks);
+  // The same from the work per bucket (bucket_work) or from particles.
   static Decomposition bisection(const std::vector<long>& work, const GridGeometry& g, int ranks);
-  // Either kind from the bucket work (slabs by its column sums, as balanced()).
+  static Decomposition bisection(const ParticleSet& p, const GridGeometry& g, int ranks);
+  // Either kind from the particles (slabs by column_counts, as balanced()).
+  static Decomposition make(DecompositionKind kind, const ParticleSet& p, const GridGeometry& g,
+                            int ranks);
+  // Either kind from the bucket work (slabs by its column sums).
   static Decomposition make(DecompositionKind kind, const std::vector<long>& work,
                             const GridGeometry& g, int ranks);
 
@@ -69,13 +94,13 @@ class Decomposition {
   int owner(int column) const { return owner(BucketCell{column, 0, 0}); }
 
   // Slabs: "x columns [0,12) 3400 [12,30) 3380 ..."; bisection: "boxes
-  // [0,35)x[0,14)x[0,30) 5210 ...": each rank's buckets with their work (bucket_work).
-  std::string describe(const std::vector<long>& work, const GridGeometry& g) const;
+  // [0,35)x[0,14)x[0,30) 5210 ...": each rank's buckets with its work (work[rank]).
+  std::string describe(const std::vector<long>& work) const;
+  // The work in each rank's box (rank_work) from the work per bucket.
+  std::vector<long> rank_work(const std::vector<long>& bucket_work, const GridGeometry& g) const;
 
  private:
   Decomposition() = default;
-  int bisect(const BucketBox& box, int first_rank, int ranks, const std::vector<long>& work,
-             const GridGeometry& g);
   int slab_tree(int first_rank, int end_rank);
 
   // The owner search: node n cuts `axis` at `cut`; below/above name a node (>= 0) or a
@@ -84,6 +109,7 @@ class Decomposition {
     int axis, cut, below, above;
   };
   DecompositionKind kind_ = DecompositionKind::kSlabs;
+  bool three_d_ = false;  // describe() names z
   std::vector<int> cuts_;
   std::vector<BucketBox> boxes_;
   std::vector<Node> nodes_;
@@ -94,7 +120,7 @@ class Decomposition {
 // counts 3 (it is a target of the density, viscosity and gradient stages), a wall or
 // dummy particle 1 (density only), an inactive one 0.
 std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g);
-// The same work per bucket (x fastest, as bucket_of numbers them), for the bisection.
+// The same work per bucket (x fastest, as bucket_of numbers them): for reports and tests.
 std::vector<long> bucket_work(const ParticleSet& p, const GridGeometry& g);
 // Column sums of a bucket work: column_counts from bucket_work.
 std::vector<long> column_sums(const std::vector<long>& work, const GridGeometry& g);

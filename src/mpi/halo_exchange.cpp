@@ -262,9 +262,23 @@ std::vector<long> HaloExchange::rebalance(Solver& solver) {
   solver.pull_host();
   ParticleSet& p = solver.local_particles();
   drop_halo(p);
-  std::vector<long> work = bucket_work(p, g_);
-  MPI_Allreduce(MPI_IN_PLACE, work.data(), static_cast<int>(work.size()), MPI_LONG, MPI_SUM, comm_);
-  set_decomposition(Decomposition::make(d_.kind(), work, g_, d_.ranks()));
+  if (d_.kind() == DecompositionKind::kSlabs) {
+    std::vector<long> counts = column_counts(p, g_);
+    MPI_Allreduce(MPI_IN_PLACE, counts.data(), static_cast<int>(counts.size()), MPI_LONG, MPI_SUM,
+                  comm_);
+    set_decomposition(Decomposition::balanced(counts, d_.ranks()));
+  } else {
+    // A level of the bisection at a time, each level's slice work summed over the ranks:
+    // a few box widths of numbers per level, never the whole grid's.
+    set_decomposition(Decomposition::bisection(
+        [&](const std::vector<SliceRequest>& requests, const Locate& locate) {
+          std::vector<long> work = bisection_slices(p, g_, requests, locate);
+          MPI_Allreduce(MPI_IN_PLACE, work.data(), static_cast<int>(work.size()), MPI_LONG, MPI_SUM,
+                        comm_);
+          return work;
+        },
+        g_, d_.ranks()));
+  }
   // Passes until every particle is home; each brings a straggler a bucket nearer.
   const long limit = long(g_.nx) + g_.ny + g_.nz + 1;
   for (long pass = 0;; ++pass) {
@@ -274,7 +288,22 @@ std::vector<long> HaloExchange::rebalance(Solver& solver) {
     if (pass >= limit) throw std::runtime_error("rebalance: particles did not reach their boxes");
   }
   solver.push_host(true);
+  return work_per_rank(p);
+}
+
+// The work of the particles each rank owns (the halo dropped or not counted), on every rank.
+std::vector<long> HaloExchange::work_per_rank(const ParticleSet& p) const {
+  long mine = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (is_active(p.type[i]) && !is_halo_[p.id[i]]) mine += is_fluid(p.type[i]) ? 3 : 1;
+  std::vector<long> work(d_.ranks(), 0);
+  MPI_Allgather(&mine, 1, MPI_LONG, work.data(), 1, MPI_LONG, comm_);
   return work;
+}
+
+std::vector<long> HaloExchange::work_per_rank(Solver& solver) {
+  solver.pull_host();
+  return work_per_rank(solver.local_particles());
 }
 
 ParticleSet HaloExchange::owned(Solver& solver) {

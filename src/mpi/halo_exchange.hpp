@@ -27,10 +27,12 @@ class HaloExchange : public StepHooks {
   void at(Point point, Solver& solver) override;
   double global_max(double local) override;
 
-  // Places the boxes anew (same kind) by the particle work per bucket (collective) and
-  // migrates every particle to its new owner, wherever that is; drops the halo, which
-  // the next kStepBegin rebuilds. Returns the global work per bucket (bucket_work).
+  // Places the boxes anew (same kind) by the particle work (collective) and migrates
+  // every particle to its new owner, wherever that is; drops the halo, which the next
+  // kStepBegin rebuilds. Returns the work each rank owns now (work_per_rank).
   std::vector<long> rebalance(Solver& solver);
+  // Collective: the work (fluid 3, wall and dummy 1) of the particles each rank owns.
+  std::vector<long> work_per_rank(Solver& solver);
   // Copies of the particles this rank owns (no halo copies).
   ParticleSet owned(Solver& solver);
 
@@ -44,6 +46,7 @@ class HaloExchange : public StepHooks {
   using PerPeer = std::vector<std::vector<T>>;  // [k]: to or from peers_[k]
 
   void set_decomposition(Decomposition d);
+  std::vector<long> work_per_rank(const ParticleSet& p) const;
   void drop_halo(ParticleSet& p);
   long migrate(ParticleSet& p);
   void build_halo(ParticleSet& p);

@@ -34,7 +34,7 @@ class BoxPartition final : public Partition {
     const std::vector<long> work = exchange_->rebalance(s);
     if (exchange_->decomposition() == before) return "";
     return "step " + std::to_string(s.step_count()) + ": " +
-           exchange_->decomposition().describe(work, grid_.geometry());
+           exchange_->decomposition().describe(work);
   }
   const ParticleSet& gather_output(Solver& s) override {
     exchange_->at(StepHooks::kStepBegin, s);  // a fresh halo: full neighbourhoods
@@ -43,11 +43,9 @@ class BoxPartition final : public Partition {
     return gathered_;
   }
   std::string describe(Solver& s) override {
-    std::vector<long> work = bucket_work(exchange_->owned(s), grid_.geometry());
-    MPI_Allreduce(MPI_IN_PLACE, work.data(), int(work.size()), MPI_LONG, MPI_SUM, comm_);
     return std::string(to_string(exchange_->decomposition().kind())) + ", " +
-           exchange_->decomposition().describe(work, grid_.geometry()) + " (rebalanced every " +
-           std::to_string(kRebalanceEvery) + " steps)";
+           exchange_->decomposition().describe(exchange_->work_per_rank(s)) +
+           " (rebalanced every " + std::to_string(kRebalanceEvery) + " steps)";
   }
   double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
 

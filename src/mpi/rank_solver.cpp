@@ -14,7 +14,7 @@ Decomposition balanced_decomposition(const Case& c, int ranks) {
 
 Decomposition decompose(DecompositionKind kind, const BucketGrid& grid, const ParticleSet& all,
                         int ranks) {
-  return Decomposition::make(kind, bucket_work(all, grid.geometry()), grid.geometry(), ranks);
+  return Decomposition::make(kind, all, grid.geometry(), ranks);
 }
 
 Decomposition decompose(DecompositionKind kind, const Case& c, int ranks) {

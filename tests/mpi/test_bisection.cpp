@@ -131,6 +131,24 @@ TEST(Bisection, WorkBalancedWithinHalfASlicePerLevel) {
   }
 }
 
+// The bisection asks a level at a time; from the work per bucket and from the particles
+// it places the same boxes.
+TEST(Bisection, SameBoxesFromBucketWorkAndFromParticles) {
+  for (const char* file : {"dambreak.toml", "dambreak_2d.toml"}) {
+    const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + file);
+    const GridGeometry g = BucketGrid(c.physics).geometry();
+    const std::vector<long> work = bucket_work(c.particles, g);
+    for (int ranks : {1, 2, 3, 5, 8, 16}) {
+      const Decomposition a = Decomposition::bisection(work, g, ranks);
+      const Decomposition b = Decomposition::bisection(c.particles, g, ranks);
+      EXPECT_TRUE(a == b) << file << ", " << ranks << " ranks";
+      for (int z = 0; z < g.nz; ++z)
+        for (int y = 0; y < g.ny; ++y)
+          for (int x = 0; x < g.nx; ++x) ASSERT_EQ(a.owner({x, y, z}), b.owner({x, y, z}));
+    }
+  }
+}
+
 TEST(Bisection, TwoDimensionsCutXAndYOnly) {
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml");
   const GridGeometry g = BucketGrid(c.physics).geometry();
@@ -283,6 +301,7 @@ TEST(BisectionExchange, RebalanceMovesBoxesAndParticles) {
   ex->at(StepHooks::kStepBegin, *s);  // the halo must not count
   const std::vector<long> work = ex->rebalance(*s);
   EXPECT_EQ(std::accumulate(work.begin(), work.end(), 0L), 3L * kSide * kSide);
+  EXPECT_EQ(work[world_rank()], 3L * long(ex->owned(*s).size()));
   const Decomposition want = decompose(DecompositionKind::kBisection, c, world_size());
   EXPECT_TRUE(ex->decomposition() == want);
   if (world_size() > 1) {

@@ -4,17 +4,18 @@
 // The tolerance. Splitting the particles over ranks changes nothing but the order of
 // the neighbour sums (halo copies and migrated particles sit elsewhere in a bucket's
 // list), so the ranks must stay as close to one rank as another summation order on one
-// rank does. That rounding-only spread is measured here on rank 0 at every comparison:
-// the same case on one rank with its particles given in reverse and in shuffled order
-// (the counting sort by bucket keeps the given order inside a bucket, so every sum runs
-// in another order). It grows with the flow's chaos, from about 1e-4 l0 at step 500 to
-// tens of l0 once the front has hit the far wall and splashes (step 2500 on), where
-// single particles of the spray go different ways. Measured at 2 to 4 ranks the rank
-// difference stayed between 0 and 1.2 times that spread, both the largest and the RMS
-// difference; the test allows 4 times the larger of the two orders' spreads (largest and
-// RMS) at every 500 steps, and no more particles of another type (left the domain) than
-// 4 times theirs plus 2. A halo or migration error shows from the first steps, far
-// above the 1e-4 l0 of the early spread.
+// rank does. That rounding-only spread is measured here at every comparison: the same
+// case on one rank with its particles given in reverse and in shuffled order (the
+// counting sort by bucket keeps the given order inside a bucket, so every sum runs in
+// another order); these one-rank runs are spread over the ranks. It grows with the
+// flow's chaos, from about 1e-4 l0 at step 500 to tens of l0 once the front has hit the
+// far wall and splashes (step 2500 on), where single particles of the spray go
+// different ways. Measured at 2 to 4 ranks the rank difference stayed between 0 and 1.4
+// times that spread, both the largest and the RMS difference; the test allows 4 times
+// the larger of the two orders' spreads (largest and RMS) at every 500 steps, and no
+// more particles of another type (left the domain) than 4 times theirs plus 2. A halo
+// or migration error shows from the first steps, far above the 1e-4 l0 of the early
+// spread.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -77,46 +78,48 @@ void expect_equivalent(const char* scheme) {
   const GridGeometry g = s->grid().geometry();
   if (world_rank() == 0)
     std::printf("%s, %d ranks: %s\n", scheme, world_size(),
-                d.describe(bucket_work(c.particles, g), g).c_str());
+                d.describe(d.rank_work(bucket_work(c.particles, g), g)).c_str());
 
-  // Rank 0 also steps the reference and the two other orders on one rank.
-  std::unique_ptr<Solver> one, reversed, shuffled;
-  if (world_rank() == 0) {
-    std::vector<std::size_t> order(c.particles.size());
-    std::iota(order.begin(), order.end(), std::size_t(0));
-    one = one_rank_in_order(c, order);
-    std::reverse(order.begin(), order.end());
-    reversed = one_rank_in_order(c, order);
-    std::shuffle(order.begin(), order.end(), std::mt19937(15));
-    shuffled = one_rank_in_order(c, order);
-  }
+  // The ranks also step the one-rank reference and the two other orders, one solver each
+  // on ranks 0, 1, 2 in turn, and gather them to rank 0 for the comparisons.
+  std::vector<std::size_t> order(c.particles.size());
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  std::vector<std::vector<std::size_t>> orders{order, {order.rbegin(), order.rend()}, order};
+  std::shuffle(orders[2].begin(), orders[2].end(), std::mt19937(15));
+  std::vector<std::unique_ptr<Solver>> refs(orders.size());
+  for (std::size_t k = 0; k < orders.size(); ++k)
+    if (int(k) % world_size() == world_rank()) refs[k] = one_rank_in_order(c, orders[k]);
+  auto gathered = [&](std::size_t k) {
+    return gather_particles(MPI_COMM_WORLD, refs[k] ? refs[k]->host_particles() : ParticleSet{});
+  };
   for (long k = 1; k <= kSteps; ++k) {
     if (k > 1 && (k - 1) % kRebalanceEvery == 0) ex->rebalance(*s);
     s->step();
-    if (one) one->step(), reversed->step(), shuffled->step();
+    for (auto& r : refs)
+      if (r) r->step();
     if (k % kCompareEvery != 0) continue;
     const ParticleSet got = gather_particles(MPI_COMM_WORLD, ex->owned(*s));
+    const ParticleSet want = gathered(0), reversed = gathered(1), shuffled = gathered(2);
+    const long active = refs[0] ? refs[0]->active_count() : 0;
     if (world_rank() != 0) continue;
     expect_ids_complete(got, c.particles.size());
-    const ParticleSet want = by_id(one->host_particles());
     const Spread ranks = spread(got, want);
-    const Spread a = spread(by_id(reversed->host_particles()), want);
-    const Spread b = spread(by_id(shuffled->host_particles()), want);
-    const Spread order{std::max(a.max, b.max), std::max(a.rms, b.rms), std::max(a.types, b.types)};
+    const Spread a = spread(reversed, want), b = spread(shuffled, want);
+    const Spread rounding{std::max(a.max, b.max), std::max(a.rms, b.rms),
+                          std::max(a.types, b.types)};
     std::printf(
         "  step %4ld: ranks %.3g l0 (rms %.3g), other orders %.3g l0 (rms %.3g), "
         "types %ld / %ld\n",
-        k, ranks.max / l0, ranks.rms / l0, order.max / l0, order.rms / l0, ranks.types,
-        order.types);
+        k, ranks.max / l0, ranks.rms / l0, rounding.max / l0, rounding.rms / l0, ranks.types,
+        rounding.types);
     SCOPED_TRACE("step " + std::to_string(k));
-    EXPECT_LE(ranks.max, kFactor * std::max(order.max, 1e-6 * l0));
-    EXPECT_LE(ranks.rms, kFactor * std::max(order.rms, 1e-7 * l0));
-    EXPECT_LE(ranks.types, long(kFactor) * order.types + 2);
-    EXPECT_EQ(got.size() - got.count(kInactive), std::size_t(one->active_count()));
+    EXPECT_LE(ranks.max, kFactor * std::max(rounding.max, 1e-6 * l0));
+    EXPECT_LE(ranks.rms, kFactor * std::max(rounding.rms, 1e-7 * l0));
+    EXPECT_LE(ranks.types, long(kFactor) * rounding.types + 2);
+    EXPECT_EQ(got.size() - got.count(kInactive), std::size_t(active));
   }
-  if (world_rank() == 0)
-    std::printf("  after: %s\n",
-                ex->decomposition().describe(bucket_work(one->host_particles(), g), g).c_str());
+  const std::vector<long> work = ex->work_per_rank(*s);  // collective
+  if (world_rank() == 0) std::printf("  after: %s\n", ex->decomposition().describe(work).c_str());
 }
 
 TEST(BisectionEquivalence, PFlowThroughTheViolentPhase) {

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <numeric>
 #include <set>
 #include <stdexcept>
 
@@ -144,8 +145,9 @@ TEST(HaloExchange, RebalanceFollowsTheParticles) {
   std::unique_ptr<Solver> s = make_rank_solver(c, d, world_rank(), Backend::kCpu, one_thread());
   std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, *s);
   ex->at(StepHooks::kStepBegin, *s);  // the halo must not count
-  const std::vector<long> counts = column_sums(ex->rebalance(*s), s->grid().geometry());
-  EXPECT_EQ(counts[1], 3 + 1 + 40);  // fluid 3, walls 1
+  EXPECT_EQ(column_counts(c.particles, s->grid().geometry())[1], 3 + 1 + 40);  // fluid 3, walls 1
+  const std::vector<long> work = ex->rebalance(*s);
+  EXPECT_EQ(std::accumulate(work.begin(), work.end(), 0L), 4 * kColumns + 40);
   const Decomposition want = balanced_decomposition(c, world_size());
   ASSERT_EQ(ex->decomposition().cuts(), want.cuts());
   const ParticleSet mine = ex->owned(*s);
