@@ -96,7 +96,7 @@ class Decomposition {
   // Slabs: "x columns [0,12) 3400 [12,30) 3380 ..."; bisection: "boxes
   // [0,35)x[0,14)x[0,30) 5210 ...": each rank's buckets with its work (work[rank]).
   std::string describe(const std::vector<long>& work) const;
-  // The work in each rank's box (rank_work) from the work per bucket.
+  // The work in each rank's box, from the work per bucket (bucket_work).
   std::vector<long> rank_work(const std::vector<long>& bucket_work, const GridGeometry& g) const;
 
  private:
