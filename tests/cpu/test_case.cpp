@@ -221,6 +221,21 @@ TEST(CaseFiles, OverridesReplaceKeysAndAreRecordedInTheText) {
   EXPECT_NE(c.text.find("# --set time.dt=1e-4\n"), std::string::npos);
 }
 
+TEST(CaseFiles, ParallelDecompositionDefaultsToBisection) {
+  const Case plain = parse_case(kMinimal, "mini.toml");
+  EXPECT_EQ(plain.run.decomposition, DecompositionKind::kBisection);
+  EXPECT_FALSE(plain.run.decomposition_given);
+  const Case slabs = parse_case(kMinimal + "[parallel]\ndecomposition = \"slabs\"\n", "mini.toml");
+  EXPECT_EQ(slabs.run.decomposition, DecompositionKind::kSlabs);
+  EXPECT_TRUE(slabs.run.decomposition_given);
+  const Case set = parse_case(kMinimal, "mini.toml", {"parallel.decomposition=\"bisection\""});
+  EXPECT_EQ(set.run.decomposition, DecompositionKind::kBisection);
+  EXPECT_TRUE(set.run.decomposition_given);
+  expect_case_error(kMinimal + "[parallel]\ndecomposition = \"cubes\"\n",
+                    {"mini.toml:21:", "'parallel.decomposition'",
+                     "must be \"bisection\" or \"slabs\" (got \"cubes\")"});
+}
+
 TEST(CaseErrors, UnknownKey) {
   expect_case_error(replace_line(kMinimal, 9, "sound_sped = 10"),
                     {"mini.toml:9:", "'physics.sound_sped'", "unknown key"});
