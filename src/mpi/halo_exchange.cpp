@@ -111,7 +111,7 @@ void HaloExchange::at(Point point, Solver& solver) {
   switch (point) {
     case kStepBegin:
       drop_halo(p);
-      migrate(p);
+      migrate(p, false);
       build_halo(p);
       solver.push_host(true);
       return;
@@ -164,8 +164,9 @@ void HaloExchange::drop_halo(ParticleSet& p) {
 // the peer whose box lies nearest its bucket: the boxes of the peers cover the box grown
 // by one bucket, so that peer's box is nearer than this one, and passes repeated bring
 // every particle home. Inactive particles stay where they are: no neighbour stage reads
-// them. Returns the active particles here, after the pass, that another rank owns.
-long HaloExchange::migrate(ParticleSet& p) {
+// them. With count: returns the active particles here, after the pass, that another
+// rank owns (else 0).
+long HaloExchange::migrate(ParticleSet& p, bool count) {
   PerPeer<unsigned char> out(peers_.size());
   std::vector<std::uint8_t> leaving(p.size(), 0);
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -190,7 +191,7 @@ long HaloExchange::migrate(ParticleSet& p) {
     for (std::size_t k = 0; k < record_count(from); ++k)
       p.append_packed(from.data() + k * kParticleRecordBytes);
   long away = 0;
-  for (std::size_t i = 0; i < p.size(); ++i)
+  for (std::size_t i = 0; count && i < p.size(); ++i)
     away += is_active(p.type[i]) && d_.owner(cell_of(p.position[i], g_)) != rank_;
   return away;
 }
@@ -282,7 +283,7 @@ std::vector<long> HaloExchange::rebalance(Solver& solver) {
   // Passes until every particle is home; each brings a straggler a bucket nearer.
   const long limit = long(g_.nx) + g_.ny + g_.nz + 1;
   for (long pass = 0;; ++pass) {
-    long away = migrate(p);
+    long away = migrate(p, true);
     MPI_Allreduce(MPI_IN_PLACE, &away, 1, MPI_LONG, MPI_SUM, comm_);
     if (away == 0) break;
     if (pass >= limit) throw std::runtime_error("rebalance: particles did not reach their boxes");

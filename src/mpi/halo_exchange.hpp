@@ -48,7 +48,7 @@ class HaloExchange : public StepHooks {
   void set_decomposition(Decomposition d);
   std::vector<long> work_per_rank(const ParticleSet& p) const;
   void drop_halo(ParticleSet& p);
-  long migrate(ParticleSet& p);
+  long migrate(ParticleSet& p, bool count);
   void build_halo(ParticleSet& p);
   void resolve_slots(const ParticleSet& p);
   template <class T, class Get, class Set>
