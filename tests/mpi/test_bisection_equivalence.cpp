@@ -3,19 +3,22 @@
 //
 // The tolerance. Splitting the particles over ranks changes nothing but the order of
 // the neighbour sums (halo copies and migrated particles sit elsewhere in a bucket's
-// list), so the ranks must stay as close to one rank as another summation order on one
-// rank does. That rounding-only spread is measured here at every comparison: the same
-// case on one rank with its particles given in reverse and in shuffled order (the
-// counting sort by bucket keeps the given order inside a bucket, so every sum runs in
-// another order); these one-rank runs are spread over the ranks. It grows with the
-// flow's chaos, from about 1e-4 l0 at step 500 to tens of l0 once the front has hit the
-// far wall and splashes (step 2500 on), where single particles of the spray go
-// different ways. Measured at 2 to 4 ranks the rank difference stayed between 0 and 1.4
-// times that spread, both the largest and the RMS difference; the test allows 4 times
-// the larger of the two orders' spreads (largest and RMS) at every 500 steps, and no
-// more particles of another type (left the domain) than 4 times theirs plus 2. A halo
-// or migration error shows from the first steps, far above the 1e-4 l0 of the early
-// spread.
+// list; a bucket lies in one box, so nothing changes before particles migrate), so the
+// ranks must stay as close to one rank as another summation order on one rank does.
+// That rounding-only spread is measured here at every comparison: the same case on one
+// rank with its particles given in reverse and in shuffled order (the counting sort by
+// bucket keeps the given order inside a bucket, so every sum runs in another order);
+// these one-rank runs are spread over the ranks. It grows with the flow's chaos: the
+// largest difference is 3e-4 to 4e-4 l0 at step 500, 0.4 to 1.2 l0 at step 1500, and 7
+// to 33 l0 at steps 2500 and 3000, once the front has hit the far wall and splashes
+// (single particles of the spray go different ways; RMS 1 to 2 l0). Measured at 2 to 4
+// ranks the rank difference stayed between 0 and 1.4 times that spread, the largest and
+// the RMS alike; the test allows 4 times the larger of the two orders' spreads (largest
+// and RMS) at every 500 steps, and no more particles of another type (left the domain)
+// than 4 times theirs plus 2. The early comparisons carry the weight: with the halo's
+// corner copies left out (tried once by hand) the 4 ranks were off by 0.24 l0 at step
+// 500, a thousand times the spread, and failed there, while by step 2500 the chaos hides
+// such an error.
 #include <gtest/gtest.h>
 
 #include <algorithm>
