@@ -1,19 +1,75 @@
 #include "mpi/decomposition.hpp"
 
 #include <algorithm>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 
 #include "physics/pair_terms.hpp"
 
 namespace mps {
+namespace {
+
+// The y and z extent of a slab: every bucket of the grid, whatever its size.
+constexpr int kWholeAxis = 1 << 20;
+
+int clamp_axis(real f, int n) {
+  if (!(f >= 0)) return 0;  // also NaN
+  return f >= real(n) ? n - 1 : static_cast<int>(f);
+}
+
+int bucket_index(int x, int y, int z, const GridGeometry& g) {
+  return x + g.nx * (y + g.ny * z);
+}
+
+// Where along [0, width] the work below the cut comes nearest target, within [lo, hi]
+// (slices[k]: the work of slice k). The running sum stops at the first slice face that
+// reaches the target and steps back one when that face lies nearer, as balanced() does.
+int nearest_cut(const std::vector<long>& slices, long target, int lo, int hi) {
+  const int width = static_cast<int>(slices.size());
+  long running = 0;
+  int k = 0;
+  while (k < width && running < target) running += slices[k++];
+  if (k > 0 && target - (running - slices[k - 1]) < running - target) --k;
+  return std::clamp(k, lo, hi);
+}
+
+}  // namespace
+
+BucketCell cell_of(Vec3 r, const GridGeometry& g) {
+  const int b = bucket_of(r, g);
+  if (b >= 0) return {b % g.nx, (b / g.nx) % g.ny, b / (g.nx * g.ny)};
+  return {clamp_axis((r.x - g.origin_x) * g.inv_side, g.nx),
+          clamp_axis((r.y - g.origin_y) * g.inv_side, g.ny),
+          clamp_axis((r.z - g.origin_z) * g.inv_side, g.nz)};
+}
 
 int column_of(Vec3 r, const GridGeometry& g) {
-  const int b = bucket_of(r, g);
-  if (b >= 0) return b % g.nx;
-  const real fx = (r.x - g.origin_x) * g.inv_side;
-  if (!(fx >= 0)) return 0;  // also NaN
-  return fx >= real(g.nx) ? g.nx - 1 : static_cast<int>(fx);
+  return cell_of(r, g)[0];
+}
+
+bool BucketBox::contains(const BucketCell& c) const {
+  for (int a = 0; a < 3; ++a)
+    if (c[a] < lo[a] || c[a] >= hi[a]) return false;
+  return true;
+}
+
+bool BucketBox::near(const BucketCell& c) const {
+  for (int a = 0; a < 3; ++a)
+    if (c[a] < lo[a] - 1 || c[a] > hi[a]) return false;
+  return true;
+}
+
+bool BucketBox::touches(const BucketBox& o) const {
+  for (int a = 0; a < 3; ++a)
+    if (o.hi[a] < lo[a] || o.lo[a] > hi[a]) return false;  // [lo - 1, hi + 1) misses o
+  return true;
+}
+
+long BucketBox::volume() const {
+  long v = 1;
+  for (int a = 0; a < 3; ++a) v *= hi[a] - lo[a];
+  return v;
 }
 
 Decomposition::Decomposition(int columns, int ranks) {
@@ -21,13 +77,27 @@ Decomposition::Decomposition(int columns, int ranks) {
     throw std::invalid_argument("cannot split " + std::to_string(columns) +
                                 " bucket columns into " + std::to_string(ranks) +
                                 " slabs of at least one column");
-  for (int r = 0; r <= ranks; ++r) cuts_.push_back(int(long(columns) * r / ranks));
+  std::vector<int> cuts;
+  for (int r = 0; r <= ranks; ++r) cuts.push_back(int(long(columns) * r / ranks));
+  *this = Decomposition(std::move(cuts));
 }
 
 Decomposition::Decomposition(std::vector<int> cuts) : cuts_(std::move(cuts)) {
   bool ok = cuts_.size() >= 2 && cuts_.front() == 0;
   for (std::size_t k = 1; ok && k < cuts_.size(); ++k) ok = cuts_[k] > cuts_[k - 1];
   if (!ok) throw std::invalid_argument("slab cuts must rise from 0, one column at least each");
+  for (std::size_t r = 0; r + 1 < cuts_.size(); ++r)
+    boxes_.push_back({{cuts_[r], 0, 0}, {cuts_[r + 1], kWholeAxis, kWholeAxis}});
+  root_ = slab_tree(0, ranks());
+}
+
+// A balanced search tree over the slabs [first_rank, end_rank).
+int Decomposition::slab_tree(int first_rank, int end_rank) {
+  if (end_rank - first_rank == 1) return ~first_rank;
+  const int mid = (first_rank + end_rank) / 2;
+  const int below = slab_tree(first_rank, mid), above = slab_tree(mid, end_rank);
+  nodes_.push_back({0, cuts_[mid], below, above});
+  return static_cast<int>(nodes_.size()) - 1;
 }
 
 Decomposition Decomposition::balanced(const std::vector<long>& counts, int ranks) {
@@ -38,6 +108,7 @@ Decomposition Decomposition::balanced(const std::vector<long>& counts, int ranks
   if (total == 0) return d;
   // Cut r goes at the column face where the running count comes nearest r/ranks of
   // the total, kept far enough from both ends that every slab has a column.
+  std::vector<int> cuts = d.cuts_;
   long running = 0;
   int column = 0;
   for (int r = 1; r < ranks; ++r) {
@@ -45,37 +116,215 @@ Decomposition Decomposition::balanced(const std::vector<long>& counts, int ranks
     while (column < columns && running < target) running += counts[column++];
     if (column > 0 && target - (running - counts[column - 1]) < running - target)
       running -= counts[--column];  // the cut before the last column lands nearer
-    const int lo = d.cuts_[r - 1] + 1, hi = columns - (ranks - r);
-    d.cuts_[r] = std::clamp(column, lo, hi);
-    while (column < d.cuts_[r]) running += counts[column++];
-    while (column > d.cuts_[r]) running -= counts[--column];
+    const int lo = cuts[r - 1] + 1, hi = columns - (ranks - r);
+    cuts[r] = std::clamp(column, lo, hi);
+    while (column < cuts[r]) running += counts[column++];
+    while (column > cuts[r]) running -= counts[--column];
+  }
+  return Decomposition(std::move(cuts));
+}
+
+Decomposition Decomposition::bisection(const SliceWork& slices, const GridGeometry& g, int ranks) {
+  if (ranks < 1 || long(g.nx) * g.ny * g.nz < ranks)
+    throw std::invalid_argument("cannot split " + std::to_string(long(g.nx) * g.ny * g.nz) +
+                                " buckets into " + std::to_string(ranks) +
+                                " boxes of at least one bucket");
+  Decomposition d;
+  d.kind_ = DecompositionKind::kBisection;
+  d.three_d_ = g.nz > 1;
+  d.boxes_.resize(ranks);
+  // A box still to place: its ranks [first, first + count), and where the tree points to
+  // it (the root, or the below or above side of a node).
+  struct Item {
+    BucketBox box;
+    int first, count;
+    int parent;  // node, -1 for the root
+    bool above;
+  };
+  auto link = [&](const Item& item, int code) {
+    if (item.parent < 0) {
+      d.root_ = code;
+    } else {
+      (item.above ? d.nodes_[item.parent].above : d.nodes_[item.parent].below) = code;
+    }
+  };
+  // While a level is asked about, its boxes hang in the tree as codes below every rank's.
+  const int pending = ~ranks;
+  std::vector<Item> level{{{{0, 0, 0}, {g.nx, g.ny, g.nz}}, 0, ranks, -1, false}};
+  while (!level.empty()) {
+    std::vector<Item> split;
+    std::vector<SliceRequest> requests;
+    std::vector<std::array<int, 2>> range;  // the cut's bounds along the request's axis
+    for (const Item& item : level) {
+      if (item.count == 1) {
+        d.boxes_[item.first] = item.box;
+        link(item, ~item.first);
+        continue;
+      }
+      const int lower = item.count / 2, upper = item.count - lower;
+      std::array<int, 3> axes{0, 1, 2};
+      std::stable_sort(axes.begin(), axes.end(), [&](int x, int y) {
+        return item.box.hi[x] - item.box.lo[x] > item.box.hi[y] - item.box.lo[y];
+      });
+      int chosen = -1, lo = 0, hi = 0;
+      for (int axis : axes) {
+        const int width = item.box.hi[axis] - item.box.lo[axis];
+        const long section = item.box.volume() / width;
+        // each side keeps at least a bucket per rank
+        lo = int((lower + section - 1) / section);
+        hi = width - int((upper + section - 1) / section);
+        if (width >= 2 && lo <= hi) {
+          chosen = axis;
+          break;
+        }
+      }
+      if (chosen < 0)
+        throw std::invalid_argument("cannot split a box of " + std::to_string(item.box.volume()) +
+                                    " buckets into " + std::to_string(item.count) + " boxes");
+      link(item, pending - int(split.size()));
+      split.push_back(item);
+      requests.push_back({item.box, chosen});
+      range.push_back({lo, hi});
+    }
+    if (split.empty()) break;
+    const Locate locate = [&](const BucketCell& c) {
+      int n = d.root_;
+      while (n >= 0) {
+        const Node& node = d.nodes_[n];
+        n = c[node.axis] < node.cut ? node.below : node.above;
+      }
+      return n <= pending ? pending - n : -1;
+    };
+    const std::vector<long> work = slices(requests, locate);
+    std::vector<Item> next;
+    std::size_t offset = 0;
+    for (std::size_t k = 0; k < split.size(); ++k) {
+      const Item& item = split[k];
+      const int axis = requests[k].axis;
+      const int width = item.box.hi[axis] - item.box.lo[axis];
+      if (offset + width > work.size()) throw std::logic_error("bisection: too little slice work");
+      const std::vector<long> mine(work.begin() + long(offset),
+                                   work.begin() + long(offset + width));
+      offset += width;
+      const int lower = item.count / 2;
+      const long total = std::accumulate(mine.begin(), mine.end(), 0L);
+      const int cut =
+          total == 0 ? std::clamp(int(long(width) * lower / item.count), range[k][0], range[k][1])
+                     : nearest_cut(mine, (total * lower + item.count / 2) / item.count, range[k][0],
+                                   range[k][1]);
+      d.nodes_.push_back({axis, item.box.lo[axis] + cut, 0, 0});
+      const int node = static_cast<int>(d.nodes_.size()) - 1;
+      link(item, node);
+      BucketBox below = item.box, above = item.box;
+      below.hi[axis] = above.lo[axis] = item.box.lo[axis] + cut;
+      next.push_back({below, item.first, lower, node, false});
+      next.push_back({above, item.first + lower, item.count - lower, node, true});
+    }
+    level = std::move(next);
   }
   return d;
 }
 
-int Decomposition::owner(int column) const {
-  const auto it = std::upper_bound(cuts_.begin() + 1, cuts_.end() - 1, column);
-  return static_cast<int>(it - (cuts_.begin() + 1));
+Decomposition Decomposition::bisection(const std::vector<long>& work, const GridGeometry& g,
+                                       int ranks) {
+  if (work.size() != std::size_t(g.num_buckets()))
+    throw std::invalid_argument("bucket work of the wrong size");
+  return bisection(
+      [&](const std::vector<SliceRequest>& requests, const Locate&) {
+        std::vector<long> out;
+        for (const SliceRequest& q : requests) {
+          std::vector<long> slices(q.box.hi[q.axis] - q.box.lo[q.axis], 0);
+          for (int z = q.box.lo[2]; z < q.box.hi[2]; ++z)
+            for (int y = q.box.lo[1]; y < q.box.hi[1]; ++y)
+              for (int x = q.box.lo[0]; x < q.box.hi[0]; ++x) {
+                const BucketCell c{x, y, z};
+                slices[c[q.axis] - q.box.lo[q.axis]] += work[bucket_index(x, y, z, g)];
+              }
+          out.insert(out.end(), slices.begin(), slices.end());
+        }
+        return out;
+      },
+      g, ranks);
 }
 
-int Decomposition::passes_from(const Decomposition& before) const {
-  int passes = 1;
-  for (int r = 0; r < before.ranks(); ++r) {
-    const int lo = owner(before.first_column(r)), hi = owner(before.end_column(r) - 1);
-    passes = std::max({passes, r - lo, hi - r});
+Decomposition Decomposition::bisection(const ParticleSet& p, const GridGeometry& g, int ranks) {
+  return bisection([&](const std::vector<SliceRequest>& requests,
+                       const Locate& locate) { return bisection_slices(p, g, requests, locate); },
+                   g, ranks);
+}
+
+std::vector<long> bisection_slices(const ParticleSet& p, const GridGeometry& g,
+                                   const std::vector<SliceRequest>& requests,
+                                   const Locate& locate) {
+  std::vector<std::size_t> offset(requests.size() + 1, 0);
+  for (std::size_t k = 0; k < requests.size(); ++k)
+    offset[k + 1] = offset[k] + std::size_t(requests[k].box.hi[requests[k].axis] -
+                                            requests[k].box.lo[requests[k].axis]);
+  std::vector<long> out(offset.back(), 0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_active(p.type[i])) continue;
+    const BucketCell c = cell_of(p.position[i], g);
+    const int k = locate(c);
+    if (k < 0) continue;
+    const SliceRequest& q = requests[k];
+    out[offset[k] + std::size_t(c[q.axis] - q.box.lo[q.axis])] += is_fluid(p.type[i]) ? 3 : 1;
   }
-  return passes;
+  return out;
 }
 
-std::string Decomposition::describe(const std::vector<long>& counts) const {
+Decomposition Decomposition::make(DecompositionKind kind, const std::vector<long>& work,
+                                  const GridGeometry& g, int ranks) {
+  if (kind == DecompositionKind::kSlabs) return balanced(column_sums(work, g), ranks);
+  return bisection(work, g, ranks);
+}
+
+Decomposition Decomposition::make(DecompositionKind kind, const ParticleSet& p,
+                                  const GridGeometry& g, int ranks) {
+  if (kind == DecompositionKind::kSlabs) return balanced(column_counts(p, g), ranks);
+  return bisection(p, g, ranks);
+}
+
+int Decomposition::owner(const BucketCell& c) const {
+  int n = root_;
+  while (n >= 0) {
+    const Node& node = nodes_[n];
+    n = c[node.axis] < node.cut ? node.below : node.above;
+  }
+  return ~n;
+}
+
+std::vector<int> Decomposition::peers(int rank) const {
+  std::vector<int> out;
+  for (int q = 0; q < ranks(); ++q)
+    if (q != rank && boxes_[rank].touches(boxes_[q])) out.push_back(q);
+  return out;
+}
+
+std::string Decomposition::describe(const std::vector<long>& work) const {
   std::ostringstream s;
-  s << "x columns";
+  s << (kind_ == DecompositionKind::kSlabs ? "x columns" : "boxes");
   for (int r = 0; r < ranks(); ++r) {
-    long n = 0;
-    for (int c = first_column(r); c < end_column(r) && c < int(counts.size()); ++c) n += counts[c];
-    s << " [" << first_column(r) << "," << end_column(r) << ") " << n;
+    const BucketBox& b = boxes_[r];
+    const long n = r < int(work.size()) ? work[r] : 0;
+    if (kind_ == DecompositionKind::kSlabs) {
+      s << " [" << b.lo[0] << "," << b.hi[0] << ") " << n;
+      continue;
+    }
+    s << " [" << b.lo[0] << "," << b.hi[0] << ")x[" << b.lo[1] << "," << b.hi[1] << ")";
+    if (three_d_) s << "x[" << b.lo[2] << "," << b.hi[2] << ")";
+    s << " " << n;
   }
   return s.str();
+}
+
+std::vector<long> Decomposition::rank_work(const std::vector<long>& bucket_work,
+                                           const GridGeometry& g) const {
+  std::vector<long> work(ranks(), 0);
+  for (int z = 0; z < g.nz; ++z)
+    for (int y = 0; y < g.ny; ++y)
+      for (int x = 0; x < g.nx; ++x)
+        work[owner({x, y, z})] += bucket_work[bucket_index(x, y, z, g)];
+  return work;
 }
 
 std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g) {
@@ -85,13 +334,42 @@ std::vector<long> column_counts(const ParticleSet& p, const GridGeometry& g) {
   return counts;
 }
 
+std::vector<long> bucket_work(const ParticleSet& p, const GridGeometry& g) {
+  std::vector<long> work(g.num_buckets(), 0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_active(p.type[i])) continue;
+    const BucketCell c = cell_of(p.position[i], g);
+    work[bucket_index(c[0], c[1], c[2], g)] += is_fluid(p.type[i]) ? 3 : 1;
+  }
+  return work;
+}
+
+std::vector<long> column_sums(const std::vector<long>& work, const GridGeometry& g) {
+  std::vector<long> counts(g.nx, 0);
+  for (std::size_t b = 0; b < work.size(); ++b) counts[b % g.nx] += work[b];
+  return counts;
+}
+
 ParticleSet slab_particles(const ParticleSet& p, const Decomposition& d, const GridGeometry& g,
                            int rank) {
   ParticleSet out;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (d.owner(column_of(p.position[i], g)) == rank) out.append(p, i);
+    if (d.owner(cell_of(p.position[i], g)) == rank) out.append(p, i);
   }
   return out;
+}
+
+std::vector<long> halo_counts(const ParticleSet& p, const Decomposition& d, const GridGeometry& g) {
+  std::vector<long> halo(d.ranks(), 0);
+  std::vector<std::vector<int>> peers(d.ranks());
+  for (int r = 0; r < d.ranks(); ++r) peers[r] = d.peers(r);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_active(p.type[i])) continue;
+    const BucketCell c = cell_of(p.position[i], g);
+    for (int q : peers[d.owner(c)])
+      if (d.box(q).near(c)) ++halo[q];
+  }
+  return halo;
 }
 
 }  // namespace mps
