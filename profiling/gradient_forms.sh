@@ -11,7 +11,9 @@ OUT=${2:-out}
 BACKEND=${BACKEND:-cuda}
 dest="$OUT/forms"
 mkdir -p "$dest"
-declare -A FORM=([sum]="" [minimum]="--set physics.pressure_gradient=\"minimum\" --set physics.collision=true")
+# sum: the paper's printed scheme; minimum: the default (minimum form with collision)
+declare -A FORM=([sum]="--set physics.pressure_gradient=\"sum\" --set physics.collision=false"
+  [minimum]="--set physics.pressure_gradient=\"minimum\" --set physics.collision=true")
 one() {  # label, case, extra arguments...
   local label=$1 case=$2; shift 2
   local t0 t1

@@ -42,8 +42,12 @@ TEST(RankEquivalence, DambreakSmallBisection) {
   expect_equivalent({"dambreak_small.toml", 200, 1e-3, DecompositionKind::kBisection});
 }
 
+// 400 steps (t = 0.03 s, the collapse under way): with the default collision, rounding
+// differences grow faster than without it, and at 1000 steps 4 ranks were 2.8e-2 l0 from
+// 1 rank on an H200 machine (2026-12-16). The violent phase is covered against the
+// measured rounding spread by BisectionEquivalence.*.
 TEST(RankEquivalence, Dambreak2d) {
-  expect_equivalent({"dambreak_2d.toml", 1000, 1e-2});
+  expect_equivalent({"dambreak_2d.toml", 400, 1e-2});
 }
 
 // The tank moves (sloshing2d: x = 5 mm sin(2 pi 1.15 t)): its wall and dummy particles
