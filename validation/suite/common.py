@@ -82,7 +82,9 @@ class Context:
         self.reuse = args.reuse
         self.mpsflow = os.path.abspath(args.mpsflow)
         self.work = os.path.abspath(args.work)
-        self.images = os.path.join(ROOT, "docs", "images", "validation")
+        # docs/images/<report name>: each report keeps its own plots
+        report = os.path.splitext(os.path.basename(getattr(args, "report", "validation.md")))[0]
+        self.images = os.path.join(ROOT, "docs", "images", report)
         os.makedirs(self.work, exist_ok=True)
         os.makedirs(self.images, exist_ok=True)
         self.extra = list(args.set)  # --set for every run

@@ -120,6 +120,11 @@ def order_text(values):
                      for a, b in zip(values, values[1:]))
 
 
+def pct(x):
+    """A relative error for the tables; n/a where it could not be measured."""
+    return "n/a" if not np.isfinite(x) else f"{x:.1%}"
+
+
 def planned(quick):
     """(label, case, overrides, end time) of every run of the check."""
     return [(f"surge_{name}_{l0 * 1e3:g}mm", case, overrides(dim, l0), END)
@@ -145,13 +150,15 @@ def series(ctx, name, case, dim, spacings, front_exp, column_exp):
         column_err.append(rel_h.mean())
         table.append((f"{run.l0 * 1e3:g}", f"{rel_z.mean():.1%}", f"{rel_z.max():.1%}",
                       f"{np.sqrt(np.mean(rel_z ** 2)):.1%}", f"{int(used_z.sum())}",
-                      f"{rel_h.mean():.1%}", f"{rel_h.max():.1%}", f"{int(used_h.sum())}",
+                      pct(rel_h.mean()), pct(rel_h.max()), f"{int(used_h.sum())}",
                       f"{shift:+.2f} ({shifted_rms:.1%})"))
         rows.append(common.Row(f"surge front {name}", "Z mean relative error", run.label,
                                f"{rel_z.mean():.1%}", "<= 5 %",
                                "pass" if rel_z.mean() <= TARGET_ERROR else "FAIL"))
         rows.append(common.Row(f"residual column {name}", "H mean relative error", run.label,
-                               f"{rel_h.mean():.1%}", "info", "info"))
+                               pct(rel_h.mean()) + ("" if used_h.any() else
+                                                    " (no snapshots: GPU run, probes only)"),
+                               "info", "info"))
     text = [common.markdown_table(
         ["l0 [mm]", "Z mean err", "Z max err", "Z RMS", "Z points", "H mean err", "H max err",
          "H points", "diagnostic: best dT (RMS after)"], table)]
