@@ -55,18 +55,6 @@ Vec3d difference(const Vec3& a, const Vec3& b) {
   return {double(a.x) - b.x, double(a.y) - b.y, double(a.z) - b.z};
 }
 
-// The minimum-form gradient's reference pressure of fluid i: the least among its
-// neighbours within re and itself (MinPressureTerm).
-double min_pressure_near(const CellIndex& cells, const ParticleSet& p, std::size_t i, double re) {
-  double least = p.pressure[i];
-  cells.near(p.position[i], [&](std::size_t j) {
-    const Vec3d d = difference(p.position[j], p.position[i]);
-    if (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < re * re)
-      least = std::min(least, double(p.pressure[j]));
-  });
-  return least;
-}
-
 double gradient_weight(Scheme scheme, double r, double re) {
   return scheme == Scheme::kPFlow ? PFlowWeights::gradient(r, re)
                                   : TextbookWeights::gradient(r, re);
@@ -74,29 +62,28 @@ double gradient_weight(Scheme scheme, double r, double re) {
 
 }  // namespace
 
-// f_ij = (dim l0^dim / n0) c_ij w(r) / r^2 (r_j - r_i) on wall j from fluid i, with
-// c_ij = P_i + P_j (sum form) or P_j - min P around i (minimum form): minus the momentum the
-// gradient term gives fluid i (mass rho l0^dim) from j.
+// f_ij = (dim l0^dim / n0) (P_i + P_j) w(r) / r^2 (r_j - r_i) on wall j from fluid i: the
+// pressure field integrated with the gradient's sum form whatever form the dynamics use.
+// Its fluid-fluid pairs cancel, so the solids carry the whole pressure load (the water's
+// weight at rest); the minimum form's pairs do not cancel (-Phat_i sum w r / r^2 is a
+// force of i's own), so its wall pairs alone would miss most of the load (a tank at rest
+// then carried 131 N of 589 N per metre).
 SolidLoad solid_load(const ProbeSpec& s, const ParticleSet& p, const PhysicsParams& physics) {
   const StageConstants k = make_stage_constants(physics);
   const double re = k.re_gradient;
-  const bool minimum_form = physics.gradient_form == GradientForm::kMinimum;
   const double scale = physics.dim * std::pow(physics.l0, physics.dim) / double(k.n0_gradient);
   const CellIndex cells(p, re);
   SolidLoad load;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.type[i] != kFluid) continue;
-    double reference = -1;  // minimum form: computed when a wall of the solid is near
     cells.near(p.position[i], [&](std::size_t j) {
       if (p.type[j] != kWall || p.body[j] != s.body || !in_box(p.position[j], s)) return;
       const Vec3d d = difference(p.position[j], p.position[i]);
       const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
       if (r2 == 0 || r2 >= re * re) return;
       const double r = std::sqrt(r2);
-      if (minimum_form && reference < 0) reference = min_pressure_near(cells, p, i, re);
-      const double pair =
-          minimum_form ? p.pressure[j] - reference : double(p.pressure[i]) + p.pressure[j];
-      const double c = pair * gradient_weight(physics.scheme, r, re);
+      const double c =
+          (double(p.pressure[i]) + p.pressure[j]) * gradient_weight(physics.scheme, r, re);
       const Vec3d f{scale * c / r2 * d[0], scale * c / r2 * d[1], scale * c / r2 * d[2]};
       const Vec3d arm = {p.position[j].x - s.position[0], p.position[j].y - s.position[1],
                          p.position[j].z - s.position[2]};
