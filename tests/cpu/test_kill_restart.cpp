@@ -13,7 +13,7 @@ using KillRestart = RunTest;
 
 // 1200 steps of dambreak_2d with a checkpoint every 20 steps and a snapshot every 0.01 s.
 std::vector<std::string> run_args(const std::string& out) {
-  const std::string args = "--threads 1 --quiet --steps 1200 --checkpoint-every 20";
+  const std::string args = "--backend cpu --threads 1 --quiet --steps 1200 --checkpoint-every 20";
   std::vector<std::string> v = {"run",   kCases + "/dambreak_2d.toml", "--out", out,
                                 "--set", "output.interval=0.01"};
   std::istringstream words(args);
@@ -44,7 +44,7 @@ TEST_F(KillRestart, KilledRunRestartsBitwiseIdentical) {
   ASSERT_LE(checkpoints.size(), 2u);
   std::printf("restarting from %s\n", checkpoints.back().filename().c_str());
   const Result r = mpsflow("run --restart '" + checkpoints.back().string() +
-                           "' --threads 1 --quiet --steps 1200");
+                           "' --backend cpu --threads 1 --quiet --steps 1200");
   ASSERT_EQ(r.code, 0) << r.err;
 
   const auto whole = files_with_prefix(dir_ / "whole", "snap_");

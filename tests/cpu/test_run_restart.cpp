@@ -1,6 +1,8 @@
-// Checkpoint and restart through the real binary: a restarted run equals an uninterrupted
-// one to the last bit, continues the folder (numbering, particles.xmf, run.log), keeps the
-// newest two checkpoints, and SIGINT / SIGTERM stop with a checkpoint.
+// Checkpoint and restart through the real binary, on the CPU backend (which sorts every
+// step; on the GPU a checkpoint is also a rebuild point of the lists, so there the
+// uninterrupted run must checkpoint alike: tests/gpu/test_cuda_restart.cpp): a restarted
+// run equals an uninterrupted one to the last bit, continues the folder (numbering, particles.xmf,
+// run.log), keeps the newest two checkpoints, and SIGINT / SIGTERM stop with a checkpoint.
 #include <chrono>
 #include <thread>
 
@@ -11,7 +13,8 @@ namespace {
 
 // 900 steps of dambreak_2d at dt = l0 acoustic / c = 6.67e-5 s: seven snapshots.
 const std::string kRun =
-    "run '" + kCases + "/dambreak_2d.toml' --threads 1 --quiet --set output.interval=0.01 ";
+    "run '" + kCases +
+    "/dambreak_2d.toml' --backend cpu --threads 1 --quiet --set output.interval=0.01 ";
 
 class RunRestart : public RunTest {
  protected:
@@ -28,9 +31,9 @@ class RunRestart : public RunTest {
   // Signals a run of 900 steps while it steps: it must checkpoint the current step and
   // exit with 128 + signal; the restart then runs to the end.
   void interrupt_and_restart(int sig) {
-    const pid_t pid =
-        spawn(dir_, {"run", kCases + "/dambreak_2d.toml", "--threads", "1", "--quiet", "--out",
-                     "parts", "--set", "output.interval=0.01", "--steps", "900"});
+    const pid_t pid = spawn(
+        dir_, {"run", kCases + "/dambreak_2d.toml", "--backend", "cpu", "--threads", "1", "--quiet",
+               "--out", "parts", "--set", "output.interval=0.01", "--steps", "900"});
     // Signal once the run is stepping (its second snapshot exists), however slow the
     // machine is: a signal during start-up is not what this test is about.
     for (int wait = 0; wait < 3000 && !fs::exists(dir_ / "parts" / "snap_000001.h5"); ++wait)
@@ -41,8 +44,8 @@ class RunRestart : public RunTest {
     ASSERT_EQ(code, 128 + sig);
     const auto checkpoints = files_with_prefix(dir_ / "parts", "checkpoint_");
     ASSERT_EQ(checkpoints.size(), 1u);
-    const Result r =
-        mpsflow("run --restart '" + checkpoints[0].string() + "' --threads 1 --quiet --steps 900");
+    const Result r = mpsflow("run --restart '" + checkpoints[0].string() +
+                             "' --backend cpu --threads 1 --quiet --steps 900");
     ASSERT_EQ(r.code, 0) << r.err;
   }
 };
@@ -56,7 +59,7 @@ TEST_F(RunRestart, RestartedRunIsBitwiseIdenticalAndContinuesTheFolder) {
 
   // No --out and no --overwrite: the checkpoint's folder is continued.
   const Result r = mpsflow(
-      "run --restart parts/checkpoint_0000000450.h5 --threads 1 --quiet "
+      "run --restart parts/checkpoint_0000000450.h5 --backend cpu --threads 1 --quiet "
       "--steps 900 --checkpoint-every 150");
   ASSERT_EQ(r.code, 0) << r.err;
   expect_same_snapshots(dir_ / "whole", dir_ / "parts");
@@ -73,7 +76,8 @@ TEST_F(RunRestart, EndTimeAndOverridesSurviveARestart) {
   ASSERT_EQ(mpsflow(kRun + "--out whole --end-time 0.03").code, 0);
   ASSERT_EQ(mpsflow(kRun + "--out parts --end-time 0.03 --steps 200 --checkpoint-every 100").code,
             0);
-  const Result r = mpsflow("run --restart parts/checkpoint_0000000200.h5 --threads 1 --quiet");
+  const Result r =
+      mpsflow("run --restart parts/checkpoint_0000000200.h5 --backend cpu --threads 1 --quiet");
   ASSERT_EQ(r.code, 0) << r.err;
   expect_same_snapshots(dir_ / "whole", dir_ / "parts");
 }
