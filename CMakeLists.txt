@@ -95,11 +95,11 @@ target_include_directories(mps_core SYSTEM PRIVATE ${MPS_TOMLPLUSPLUS_INCLUDE})
 target_compile_options(mps_core PRIVATE ${MPS_WARNINGS} -fno-math-errno
                                         $<$<BOOL:${MPS_NATIVE}>:-march=native>)
 target_link_libraries(mps_core PUBLIC HDF5::HDF5)
-# The SIMD density pass: approximate reciprocal and square root with a Newton step
-# (-mrecip under -ffast-math; float accuracy, checked against brute force), which lets
+# The SIMD passes (density; viscosity, collision, gradient: src/cpu/*_simd.cpp):
+# approximate reciprocal and square root with a Newton step (-mrecip under -ffast-math; float accuracy, checked against brute force), which lets
 # the masked vector loop skip the division and square-root units: about 5x per candidate.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/cpu/number_density_simd.cpp PROPERTIES
+  set_source_files_properties(src/cpu/number_density_simd.cpp src/cpu/momentum_simd.cpp PROPERTIES
     COMPILE_OPTIONS "-ffast-math;-fno-finite-math-only;-mrecip")
 endif()
 target_compile_definitions(mps_core PUBLIC MPS_VERSION="${PROJECT_VERSION}"

@@ -11,6 +11,7 @@
 #endif
 
 #include "cpu/bucket_loop.hpp"
+#include "cpu/momentum_simd.hpp"
 #include "cpu/number_density_simd.hpp"
 #include "neighbour/bucket_grid.hpp"
 #include "physics/particle_update.hpp"
@@ -201,7 +202,8 @@ class CpuBackend final : public StepBackend {
   std::vector<Vec3> accel_;
   std::vector<real> min_pressure_;
   std::vector<int> sort_keys_, order_;
-  SoaPositions soa_;  // scratch of the SIMD density pass
+  SoaPositions soa_;          // scratch of the SIMD density pass
+  MomentumSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
   long active_ = 0, sorts_ = 0;
   double stage_t0_ = 0;
   std::array<double, kNumStages> stage_seconds_{};
@@ -242,8 +244,21 @@ void CpuBackend::sort_by_bucket() {
 void CpuBackend::neighbour_pass(Stage stage) {
   const ParticleView p = view();
   const BucketView g = grid_.view();
-  if (stage == kDensity && engine_->engine == Engine::kSimd)
-    return number_density_simd(params_.scheme, p, k_, g, soa_);
+  if (engine_->engine == Engine::kSimd) {
+    switch (stage) {
+      case kDensity:
+        return number_density_simd(params_.scheme, p, k_, g, soa_);
+      case kViscosity:
+        return viscosity_simd(params_.scheme, p, k_, g, momentum_soa_);
+      case kCollision:
+        return collision_simd(p, k_, g, momentum_soa_);
+      case kGradient:
+        return pressure_gradient_simd(params_.scheme, params_.gradient_form, p, k_, g,
+                                      momentum_soa_);
+      default:
+        break;  // the others as opt1
+    }
+  }
   with_weights(params_.scheme, [&](auto w) {
     using W = decltype(w);
     switch (stage) {

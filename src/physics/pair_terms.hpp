@@ -136,6 +136,30 @@ MPS_HD real pressure_from_density(real n, const StageConstants& k) {
   return (k.clip_negative_pressure && p < real(0)) ? real(0) : p;
 }
 
+// ---- the momentum stages' pair formulas, shared by the terms below and the CPU's SIMD
+// passes (src/cpu/momentum_simd.cpp), which evaluate them for every candidate and keep
+// the value only where the term's own test lets the pair count. The tests are written
+// as the terms' early returns are, so that a NaN distance is treated alike.
+// A pair within the radius, the particle itself (r = 0) excluded.
+MPS_HD bool pair_within(real r2, real re) {
+  return !(r2 == real(0) || r2 >= re * re);
+}
+// w(r) / r^2, the gradient's factor of the offset d.
+template <class W>
+MPS_HD real gradient_weight(real r2, real re) {
+  return W::gradient(root(r2), re) / r2;
+}
+// The sum form's factor of d: (P_i + P_j) w(r) / r^2.
+template <class W>
+MPS_HD real sum_gradient_factor(real p_i, real p_j, real r2, real re) {
+  return (p_i + p_j) * W::gradient(root(r2), re) / r2;
+}
+// Collision: the velocity change's factor of d for an approach speed times r.
+MPS_HD real collision_factor(real approach, real r2, const StageConstants& k) {
+  // m_j / (m_i + m_j) = 1/2 for equal masses
+  return -approach * (real(1) + k.restitution) * real(0.5) / r2;
+}
+
 // ---- Proc 3: number density (+ pressure, fused: P_i depends only on n_i) --------------
 // One pair's weight, zero outside the radius, for the particle itself and for inactive
 // neighbours; branch-free so that the CPU's SIMD loop vectorises it.
@@ -221,8 +245,7 @@ struct ViscosityTerm : VelocityTermBase {
   using Acc = Vec3;
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     real r2 = norm2(o.r - s.r);
-    if (r2 == real(0) || r2 >= k.re_laplacian * k.re_laplacian || !is_momentum_neighbour(o.type))
-      return;
+    if (!pair_within(r2, k.re_laplacian) || !is_momentum_neighbour(o.type)) return;
     acc += W::laplacian(root(r2), k.re_laplacian) * (o.u - s.u);
   }
   MPS_HD void finish(int i, const Self&, Acc acc) const {
@@ -241,9 +264,8 @@ struct SumGradientTerm : PressureTermBase {
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
-    if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_pressure_neighbour(o.type, k))
-      return;
-    acc += ((s.pressure + o.pressure) * W::gradient(root(r2), k.re_gradient) / r2) * d;
+    if (!pair_within(r2, k.re_gradient) || !is_pressure_neighbour(o.type, k)) return;
+    acc += sum_gradient_factor<W>(s.pressure, o.pressure, r2, k.re_gradient) * d;
   }
   MPS_HD void finish(int i, const Self&, Acc acc) const {
     p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
@@ -278,7 +300,7 @@ struct MinimumGradientTerm : PressureTermBase {
     if (r2 >= k.re_gradient * k.re_gradient || !is_pressure_neighbour(o.type, k)) return;
     if (o.pressure < acc.least) acc.least = o.pressure;
     if (r2 == real(0)) return;
-    const real w = W::gradient(root(r2), k.re_gradient) / r2;
+    const real w = gradient_weight<W>(r2, k.re_gradient);
     acc.relative += ((o.pressure - s.pressure) * w) * d;
     acc.direction += w * d;
   }
@@ -315,13 +337,10 @@ struct CollisionTerm : VelocityTermBase {
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
-    if (r2 == real(0) || r2 >= k.collision_distance * k.collision_distance ||
-        !is_momentum_neighbour(o.type))
-      return;
+    if (!pair_within(r2, k.collision_distance) || !is_momentum_neighbour(o.type)) return;
     real approach = dot(s.u - o.u, d);
     if (approach <= real(0)) return;
-    // m_j / (m_i + m_j) = 1/2 for equal masses
-    acc += (-approach * (real(1) + k.restitution) * real(0.5) / r2) * d;
+    acc += collision_factor(approach, r2, k) * d;
   }
   MPS_HD void finish(int i, const Self& s, Acc acc) const { p.accel[i] = s.u + acc; }
 };

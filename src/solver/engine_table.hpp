@@ -17,7 +17,8 @@ enum class Engine {
   kThread,  // GPU: a thread per particle over the 9 contiguous rows of its 27 buckets
   kList,    // GPU: a thread per particle over its Verlet list (rebuilt only when needed)
   kTile,    // GPU: a block per run of buckets along x, their 9 neighbour rows staged
-  kSimd,    // CPU: candidate rows staged per bucket, vectorised with omp simd (density)
+  kSimd,    // CPU: candidate rows staged per bucket, vectorised with omp simd (density,
+            // viscosity, collision, gradient)
 };
 
 struct EngineEntry {
@@ -56,7 +57,7 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-wide", Backend::kCuda, Engine::kList, 128, 4, false, false, 0.3,
      "Verlet list, 32-bit entries"},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
-     "density by vectorised candidate rows (other stages as opt1)"},
+     "density, viscosity, collision, gradient by vectorised candidate rows (others as opt1)"},
     {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,
      "paper opt 1: thread per bucket, every stage"},
 };

@@ -99,7 +99,7 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
   const auto accel = [&](int k) { return to_v3(s.host_accel()[k]); };
 
   // Both CPU engines: the scalar bucket loop (opt1) and the SIMD rows (default; its own
-  // density pass).
+  // viscosity, collision, gradient in both forms, and density passes).
   for (const char* engine : {"opt1", "simd"}) {
     SolverOptions o;
     o.engine = engine;
@@ -108,7 +108,7 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
     s.neighbour_pass(kViscosity);
     compare("viscosity" + e, testing::oracle_viscosity(c.particles, prm), at, accel);
     std::vector<double> pmin;
-    if (prm.scheme == Scheme::kTextbook) {
+    if (prm.collision) {  // both schemes: the default scheme has it
       s.neighbour_pass(kCollision);
       compare("collision" + e, testing::oracle_collision(c.particles, prm), at, accel);
     }

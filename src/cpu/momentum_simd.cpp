@@ -1,0 +1,250 @@
+#include "cpu/momentum_simd.hpp"
+
+#include <array>
+
+namespace mps {
+namespace {
+
+// Row r of bucket b: its three x-neighbours, consecutive buckets, one particle range
+// (as in number_density_simd.cpp).
+void row_range(const Bucket* buckets, const Bucket& b, int r, int& begin, int& end) {
+  begin = end = 0;
+  const int centre = b.neighbour[3 * r + 1];
+  if (centre < 0) return;
+  const int left = b.neighbour[3 * r] < 0 ? centre : b.neighbour[3 * r];
+  const int right = b.neighbour[3 * r + 2] < 0 ? centre : b.neighbour[3 * r + 2];
+  begin = buckets[left].first;
+  end = buckets[right].first + buckets[right].count;
+}
+
+// The SoA of every particle: positions, counts(i), and values(i, s) writes num_values of
+// s.a, s.b, s.c. Only particles in buckets are candidates, so inactive ones are never read.
+template <class Counts, class Values>
+void fill_soa(const ParticleView& p, MomentumSoa& s, int num_values, Counts counts, Values values) {
+  const std::size_t n = std::size_t(p.n);
+  std::array<std::vector<real>*, 6> all{&s.x, &s.y, &s.z, &s.a, &s.b, &s.c};
+  for (int f = 0; f < 3 + num_values; ++f) all[f]->resize(n);
+  s.counts.resize(n);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < p.n; ++i) {
+    s.x[i] = p.pos[i].x;
+    s.y[i] = p.pos[i].y;
+    s.z[i] = p.pos[i].z;
+    s.counts[i] = counts(i);
+    values(i, s);
+  }
+}
+
+// One bucket's candidates, gathered from the SoA: the CPU's shared-memory staging.
+struct Staged {
+  std::vector<real> x, y, z, a, b, c;
+  std::vector<unsigned char> counts;
+  int size() const { return int(x.size()); }
+};
+
+void stage_bucket(const BucketView& g, const Bucket& target, const MomentumSoa& s, int num_values,
+                  Staged& out) {
+  std::array<std::vector<real>*, 6> to{&out.x, &out.y, &out.z, &out.a, &out.b, &out.c};
+  std::array<const std::vector<real>*, 6> from{&s.x, &s.y, &s.z, &s.a, &s.b, &s.c};
+  for (auto* v : to) v->clear();
+  out.counts.clear();
+  for (int r = 0; r < g.stencil / 3; ++r) {
+    int begin = 0, end = 0;
+    row_range(g.buckets, target, r, begin, end);
+    for (int f = 0; f < 3 + num_values; ++f)
+      to[f]->insert(to[f]->end(), from[f]->begin() + begin, from[f]->begin() + end);
+    out.counts.insert(out.counts.end(), s.counts.begin() + begin, s.counts.begin() + end);
+  }
+}
+
+// For every particle the term applies to, acc = sum(i, staged rows), then the term's own
+// finish(i, self(i), acc); buckets over the OpenMP threads.
+template <class Term, class Sum>
+void for_each_target(const Term& term, const BucketView& g, const MomentumSoa& s, int num_values,
+                     Sum sum) {
+#pragma omp parallel
+  {
+    Staged staged;
+#pragma omp for schedule(runtime)
+    for (int b = 0; b < g.num_buckets; ++b) {
+      const Bucket& target = g.buckets[b];
+      if (target.count == 0) continue;
+      bool any = false;
+      for (int i = target.first; i < target.first + target.count && !any; ++i)
+        any = term.applies(i);
+      if (!any) continue;  // walls and dummies only: nothing to stage
+      stage_bucket(g, target, s, num_values, staged);
+      for (int i = target.first; i < target.first + target.count; ++i) {
+        if (!term.applies(i)) continue;
+        const auto self = term.self(i);
+        term.finish(i, self, sum(i, self, staged));
+      }
+    }
+  }
+}
+
+template <class W>
+void viscosity_rows(const ParticleView& p, const StageConstants& k, const BucketView& g,
+                    MomentumSoa& s) {
+  fill_soa(
+      p, s, 3, [&](int i) { return is_momentum_neighbour(p.type[i]); },
+      [&](int i, MomentumSoa& o) {
+        o.a[i] = p.vel[i].x;
+        o.b[i] = p.vel[i].y;
+        o.c[i] = p.vel[i].z;
+      });
+  const ViscosityTerm<W> term{{p, k}};
+  const real re = k.re_laplacian;
+  for_each_target(term, g, s, 3, [&](int i, const auto& self, const Staged& c) {
+    const real xi = s.x[i], yi = s.y[i], zi = s.z[i];
+    const real ui = self.u.x, vi = self.u.y, wi = self.u.z;
+    const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data();
+    const real *u = c.a.data(), *v = c.b.data(), *w = c.c.data();
+    const unsigned char* counts = c.counts.data();
+    real ax = 0, ay = 0, az = 0;
+    const int m = c.size();
+#pragma omp simd reduction(+ : ax, ay, az)
+    for (int j = 0; j < m; ++j) {
+      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      const real r2 = dx * dx + dy * dy + dz * dz;
+      const real lw = W::laplacian(root(r2), re);
+      const real f = pair_within(r2, re) && counts[j] != 0 ? lw : real(0);
+      ax += f * (u[j] - ui);
+      ay += f * (v[j] - vi);
+      az += f * (w[j] - wi);
+    }
+    return Vec3{ax, ay, az};
+  });
+}
+
+void collision_rows(const ParticleView& p, const StageConstants& k, const BucketView& g,
+                    MomentumSoa& s) {
+  fill_soa(
+      p, s, 3, [&](int i) { return is_momentum_neighbour(p.type[i]); },
+      [&](int i, MomentumSoa& o) {
+        o.a[i] = p.vel[i].x;
+        o.b[i] = p.vel[i].y;
+        o.c[i] = p.vel[i].z;
+      });
+  const CollisionTerm term{{p, k}};
+  const real cd = k.collision_distance;
+  for_each_target(term, g, s, 3, [&](int i, const auto& self, const Staged& c) {
+    const real xi = s.x[i], yi = s.y[i], zi = s.z[i];
+    const real ui = self.u.x, vi = self.u.y, wi = self.u.z;
+    const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data();
+    const real *u = c.a.data(), *v = c.b.data(), *w = c.c.data();
+    const unsigned char* counts = c.counts.data();
+    real ax = 0, ay = 0, az = 0;
+    const int m = c.size();
+#pragma omp simd reduction(+ : ax, ay, az)
+    for (int j = 0; j < m; ++j) {
+      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      const real r2 = dx * dx + dy * dy + dz * dz;
+      // dot(s.u - o.u, d), as CollisionTerm computes it
+      const real approach = (ui - u[j]) * dx + (vi - v[j]) * dy + (wi - w[j]) * dz;
+      const real cf = collision_factor(approach, r2, k);
+      const real f = pair_within(r2, cd) && counts[j] != 0 && approach > real(0) ? cf : real(0);
+      ax += f * dx;
+      ay += f * dy;
+      az += f * dz;
+    }
+    return Vec3{ax, ay, az};
+  });
+}
+
+template <class W>
+void sum_gradient_rows(const ParticleView& p, const StageConstants& k, const BucketView& g,
+                       MomentumSoa& s) {
+  fill_soa(
+      p, s, 1, [&](int i) { return is_pressure_neighbour(p.type[i], k); },
+      [&](int i, MomentumSoa& o) { o.a[i] = p.pressure[i]; });
+  const SumGradientTerm<W> term{{p, k}};
+  const real re = k.re_gradient;
+  for_each_target(term, g, s, 1, [&](int i, const auto& self, const Staged& c) {
+    const real xi = s.x[i], yi = s.y[i], zi = s.z[i], pi = self.pressure;
+    const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data(), *pj = c.a.data();
+    const unsigned char* counts = c.counts.data();
+    real ax = 0, ay = 0, az = 0;
+    const int m = c.size();
+#pragma omp simd reduction(+ : ax, ay, az)
+    for (int j = 0; j < m; ++j) {
+      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      const real r2 = dx * dx + dy * dy + dz * dz;
+      const real sf = sum_gradient_factor<W>(pi, pj[j], r2, re);
+      const real f = pair_within(r2, re) && counts[j] != 0 ? sf : real(0);
+      ax += f * dx;
+      ay += f * dy;
+      az += f * dz;
+    }
+    return Vec3{ax, ay, az};
+  });
+}
+
+template <class W>
+void minimum_gradient_rows(const ParticleView& p, const StageConstants& k, const BucketView& g,
+                           MomentumSoa& s) {
+  fill_soa(
+      p, s, 1, [&](int i) { return is_pressure_neighbour(p.type[i], k); },
+      [&](int i, MomentumSoa& o) { o.a[i] = p.pressure[i]; });
+  const MinimumGradientTerm<W> term{{p, k}};
+  const real re = k.re_gradient, re2 = re * re;
+  for_each_target(term, g, s, 1, [&](int i, const auto& self, const Staged& c) {
+    const real xi = s.x[i], yi = s.y[i], zi = s.z[i], pi = self.pressure;
+    const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data(), *pj = c.a.data();
+    const unsigned char* counts = c.counts.data();
+    real rx = 0, ry = 0, rz = 0, ex = 0, ey = 0, ez = 0;
+    real least = MinimumGradientAcc{}.least;
+    const int m = c.size();
+#pragma omp simd reduction(+ : rx, ry, rz, ex, ey, ez) reduction(min : least)
+    for (int j = 0; j < m; ++j) {
+      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      const real r2 = dx * dx + dy * dy + dz * dz;
+      // MinimumGradientTerm::add: the least pressure within re (r = 0 included), the
+      // two sums over the pairs with r > 0.
+      const bool near = !(r2 >= re2) && counts[j] != 0;
+      least = near && pj[j] < least ? pj[j] : least;
+      const real gw = gradient_weight<W>(r2, re);
+      const real w = near && !(r2 == real(0)) ? gw : real(0);
+      const real f = (pj[j] - pi) * w;
+      rx += f * dx;
+      ry += f * dy;
+      rz += f * dz;
+      ex += w * dx;
+      ey += w * dy;
+      ez += w * dz;
+    }
+    MinimumGradientAcc acc;
+    acc.relative = Vec3{rx, ry, rz};
+    acc.direction = Vec3{ex, ey, ez};
+    acc.least = least;
+    return acc;
+  });
+}
+
+}  // namespace
+
+void viscosity_simd(Scheme scheme, const ParticleView& p, const StageConstants& k,
+                    const BucketView& grid, MomentumSoa& soa) {
+  if (scheme == Scheme::kPFlow)
+    viscosity_rows<PFlowWeights>(p, k, grid, soa);
+  else
+    viscosity_rows<TextbookWeights>(p, k, grid, soa);
+}
+
+void collision_simd(const ParticleView& p, const StageConstants& k, const BucketView& grid,
+                    MomentumSoa& soa) {
+  collision_rows(p, k, grid, soa);
+}
+
+void pressure_gradient_simd(Scheme scheme, GradientForm form, const ParticleView& p,
+                            const StageConstants& k, const BucketView& grid, MomentumSoa& soa) {
+  const bool pflow = scheme == Scheme::kPFlow;
+  if (form == GradientForm::kSum) {
+    if (pflow) return sum_gradient_rows<PFlowWeights>(p, k, grid, soa);
+    return sum_gradient_rows<TextbookWeights>(p, k, grid, soa);
+  }
+  if (pflow) return minimum_gradient_rows<PFlowWeights>(p, k, grid, soa);
+  minimum_gradient_rows<TextbookWeights>(p, k, grid, soa);
+}
+
+}  // namespace mps

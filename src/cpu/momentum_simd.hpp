@@ -1,0 +1,29 @@
+// The momentum stages of the CPU's SIMD engine (viscosity, collision, the pressure
+// gradient in both forms), vectorised like the density pass (number_density_simd.cpp):
+// each bucket stages its 9 candidate row ranges into contiguous buffers and each fluid
+// target sums over them in one unit-stride `omp simd` loop. The pair formulas and the
+// stores are the pair terms' (physics/pair_terms.hpp).
+#pragma once
+
+#include <vector>
+
+#include "mps/params.hpp"
+#include "physics/pair_terms.hpp"
+
+namespace mps {
+
+// Per-particle SoA copies a pass reads: positions, whether the particle counts as a
+// neighbour of the stage, and up to three values (velocity or pressure).
+struct MomentumSoa {
+  std::vector<real> x, y, z, a, b, c;
+  std::vector<unsigned char> counts;
+};
+
+void viscosity_simd(Scheme scheme, const ParticleView& p, const StageConstants& k,
+                    const BucketView& grid, MomentumSoa& soa);
+void collision_simd(const ParticleView& p, const StageConstants& k, const BucketView& grid,
+                    MomentumSoa& soa);
+void pressure_gradient_simd(Scheme scheme, GradientForm form, const ParticleView& p,
+                            const StageConstants& k, const BucketView& grid, MomentumSoa& soa);
+
+}  // namespace mps
