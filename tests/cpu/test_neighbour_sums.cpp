@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "mps/case.hpp"
 #include "mps/solver.hpp"
 #include "neighbour/bucket_grid.hpp"
 #include "support/brute_force.hpp"
@@ -194,6 +195,44 @@ TEST(NeighbourSums, VariantsStressTheBuckets) {
   }
   EXPECT_GT(most, 33);
   EXPECT_GE(empty, 8);
+}
+
+// The SIMD engine's momentum passes against opt1's on shipped cases a few steps in: the
+// oracle has no extrapolated wall pressure (dummies in the gradient), the shipped
+// hydrostatic case has; and real states (walls, dummies, a free surface) in 2D and 3D.
+void expect_simd_matches_opt1(const std::string& file, const std::vector<std::string>& sets,
+                              int steps) {
+  SCOPED_TRACE(file);
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + file, sets);
+  Solver s(c, SolverOptions{});
+  for (int k = 0; k < steps; ++k) s.step();
+  s.sort();
+  std::vector<int> at(s.host_particles().size());
+  for (std::size_t k = 0; k < at.size(); ++k) at[k] = static_cast<int>(k);
+  std::vector<Stage> stages{kViscosity, kGradient};
+  if (c.physics.collision) stages.push_back(kCollision);
+  for (const Stage stage : stages) {
+    SolverOptions o;
+    o.engine = "opt1";
+    s.set_options(o);
+    s.neighbour_pass(stage);
+    std::vector<V3> want(at.size(), {testing::detail::kNaN, 0, 0});
+    const ParticleSet& p = s.host_particles();
+    for (std::size_t k = 0; k < at.size(); ++k)
+      if (p.type[k] == kFluid) want[k] = to_v3(s.host_accel()[k]);
+    o.engine = "simd";
+    s.set_options(o);
+    s.neighbour_pass(stage);
+    compare(file + " stage " + std::to_string(int(stage)) + " simd vs opt1", want, at,
+            [&](int k) { return to_v3(s.host_accel()[k]); });
+  }
+}
+
+TEST(NeighbourSums, SimdMatchesOpt1OnShippedCases) {
+  expect_simd_matches_opt1("hydrostatic.toml", {}, 100);  // extrapolated wall pressure
+  expect_simd_matches_opt1("dambreak_2d.toml", {}, 300);
+  expect_simd_matches_opt1("dambreak_2d.toml",
+                           {"physics.pressure_gradient=\"sum\"", "physics.collision=false"}, 300);
 }
 
 // params.hpp: "particles leaving this box become inactive". The grid is whole buckets
