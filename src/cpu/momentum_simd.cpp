@@ -192,19 +192,26 @@ void minimum_gradient_rows(const ParticleView& p, const StageConstants& k, const
     const real xi = s.x[i], yi = s.y[i], zi = s.z[i], pi = self.pressure;
     const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data(), *pj = c.a.data();
     const unsigned char* counts = c.counts.data();
-    real rx = 0, ry = 0, rz = 0, ex = 0, ey = 0, ez = 0;
-    real least = MinimumGradientAcc{}.least;
+    // MinimumGradientTerm::add: the least pressure within re (r = 0 included), then the
+    // two sums over the pairs with r > 0; two loops, as one loop with seven reductions
+    // vectorises poorly (slower than the scalar loop).
+    const real none = MinimumGradientAcc{}.least;
+    real least = none;
     const int m = c.size();
-#pragma omp simd reduction(+ : rx, ry, rz, ex, ey, ez) reduction(min : least)
+#pragma omp simd reduction(min : least)
     for (int j = 0; j < m; ++j) {
       const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
       const real r2 = dx * dx + dy * dy + dz * dz;
-      // MinimumGradientTerm::add: the least pressure within re (r = 0 included), the
-      // two sums over the pairs with r > 0.
-      const bool near = !(r2 >= re2) && counts[j] != 0;
-      least = near && pj[j] < least ? pj[j] : least;
+      const real candidate = !(r2 >= re2) && counts[j] != 0 ? pj[j] : none;
+      least = candidate < least ? candidate : least;
+    }
+    real rx = 0, ry = 0, rz = 0, ex = 0, ey = 0, ez = 0;
+#pragma omp simd reduction(+ : rx, ry, rz, ex, ey, ez)
+    for (int j = 0; j < m; ++j) {
+      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      const real r2 = dx * dx + dy * dy + dz * dz;
       const real gw = gradient_weight<W>(r2, re);
-      const real w = near && !(r2 == real(0)) ? gw : real(0);
+      const real w = pair_within(r2, re) && counts[j] != 0 ? gw : real(0);
       const real f = (pj[j] - pi) * w;
       rx += f * dx;
       ry += f * dy;
