@@ -113,17 +113,6 @@ __device__ __forceinline__ void shuffle_combine(Vec3& a, int lane_mask) {
 __device__ __forceinline__ void shuffle_combine(MinAcc& a, int lane_mask) {
   combine(a, MinAcc{__shfl_xor_sync(0xffffffffu, a.value, lane_mask)});
 }
-__device__ __forceinline__ void shuffle_combine(MinimumGradientAcc& a, int lane_mask) {
-  MinimumGradientAcc b;
-  b.relative = {__shfl_xor_sync(0xffffffffu, a.relative.x, lane_mask),
-                __shfl_xor_sync(0xffffffffu, a.relative.y, lane_mask),
-                __shfl_xor_sync(0xffffffffu, a.relative.z, lane_mask)};
-  b.direction = {__shfl_xor_sync(0xffffffffu, a.direction.x, lane_mask),
-                 __shfl_xor_sync(0xffffffffu, a.direction.y, lane_mask),
-                 __shfl_xor_sync(0xffffffffu, a.direction.z, lane_mask)};
-  b.least = __shfl_xor_sync(0xffffffffu, a.least, lane_mask);
-  combine(a, b);
-}
 __device__ __forceinline__ void shuffle_combine(WeightedMeanAcc& a, int lane_mask) {
   combine(a, WeightedMeanAcc{__shfl_xor_sync(0xffffffffu, a.weight, lane_mask),
                              __shfl_xor_sync(0xffffffffu, a.weighted, lane_mask)});

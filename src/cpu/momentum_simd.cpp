@@ -187,26 +187,16 @@ void minimum_gradient_rows(const ParticleView& p, const StageConstants& k, const
       p, s, 1, [&](int i) { return is_pressure_neighbour(p.type[i], k); },
       [&](int i, MomentumSoa& o) { o.a[i] = p.pressure[i]; });
   const MinimumGradientTerm<W> term{{p, k}};
-  const real re = k.re_gradient, re2 = re * re;
+  const real re = k.re_gradient;
   for_each_target(term, g, s, 1, [&](int i, const auto& self, const Staged& c) {
     const real xi = s.x[i], yi = s.y[i], zi = s.z[i], pi = self.pressure;
     const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data(), *pj = c.a.data();
     const unsigned char* counts = c.counts.data();
-    // MinimumGradientTerm::add: the least pressure within re (r = 0 included), then the
-    // two sums over the pairs with r > 0; two loops, as one loop with seven reductions
-    // vectorises poorly (slower than the scalar loop).
-    const real none = MinimumGradientAcc{}.least;
-    real least = none;
+    // MinimumGradientTerm::add, self.pressure being the neighbourhood's least (the
+    // minimum-pressure stage before this one).
     const int m = c.size();
-#pragma omp simd reduction(min : least)
-    for (int j = 0; j < m; ++j) {
-      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
-      const real r2 = dx * dx + dy * dy + dz * dz;
-      const real candidate = !(r2 >= re2) && counts[j] != 0 ? pj[j] : none;
-      least = candidate < least ? candidate : least;
-    }
-    real rx = 0, ry = 0, rz = 0, ex = 0, ey = 0, ez = 0;
-#pragma omp simd reduction(+ : rx, ry, rz, ex, ey, ez)
+    real rx = 0, ry = 0, rz = 0;
+#pragma omp simd reduction(+ : rx, ry, rz)
     for (int j = 0; j < m; ++j) {
       const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
       const real r2 = dx * dx + dy * dy + dz * dz;
@@ -216,15 +206,8 @@ void minimum_gradient_rows(const ParticleView& p, const StageConstants& k, const
       rx += f * dx;
       ry += f * dy;
       rz += f * dz;
-      ex += w * dx;
-      ey += w * dy;
-      ez += w * dz;
     }
-    MinimumGradientAcc acc;
-    acc.relative = Vec3{rx, ry, rz};
-    acc.direction = Vec3{ex, ey, ez};
-    acc.least = least;
-    return acc;
+    return Vec3{rx, ry, rz};
   });
 }
 

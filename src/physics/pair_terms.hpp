@@ -48,18 +48,6 @@ MPS_HD void combine(Vec3& a, Vec3 b) {
 MPS_HD void combine(MinAcc& a, MinAcc b) {
   if (b.value < a.value) a.value = b.value;
 }
-// The minimum-form gradient in one pass (MinimumGradientTerm): the neighbours' least
-// pressure and two sums that the reference pressure combines after.
-struct MinimumGradientAcc {
-  Vec3 relative;   // sum (P_j - P_i) w r / r^2
-  Vec3 direction;  // sum w r / r^2
-  real least = real(3.0e38);
-};
-MPS_HD void combine(MinimumGradientAcc& a, MinimumGradientAcc b) {
-  a.relative += b.relative;
-  a.direction += b.direction;
-  if (b.least < a.least) a.least = b.least;
-}
 
 // ---- weights -------------------------------------------------------------------------
 // The seed paper's density weight. Its extracted text prints re/r - r/re - 2, which is
@@ -272,8 +260,7 @@ struct SumGradientTerm : PressureTermBase {
   }
 };
 
-// The minimum pressure among the neighbours (and itself): the minimum form's reference,
-// as a stage of its own for the output and the tests (the gradient finds it itself).
+// The minimum pressure among the neighbours (and itself): the minimum form's reference.
 struct MinPressureTerm : PressureTermBase {
   using Acc = MinAcc;
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
@@ -286,28 +273,23 @@ struct MinPressureTerm : PressureTermBase {
   }
 };
 
-// One pass, no minimum-pressure stage before it: with Phat_i the least pressure within
-// re_G (itself included),
-//   sum_j (P_j - Phat_i) w r_ij / r^2
-//     = sum_j (P_j - P_i) w r_ij / r^2 + (P_i - Phat_i) sum_j w r_ij / r^2,
-// both parts differences of nearby pressures, so single precision keeps its digits.
+// The minimum form: MinPressureTerm's least pressure first (its own stage), then
+// sum_j (P_j - Phat_i) w r_ij / r^2. (Finding Phat_i inside this pass, as
+// sum (P_j - P_i) w r / r^2 + (P_i - Phat_i) sum w r / r^2, loses the digits of close pairs
+// to cancellation: 5x the test tolerance on crowded random particles.)
 template <class W>
 struct MinimumGradientTerm : PressureTermBase {
-  using Acc = MinimumGradientAcc;
+  using Acc = Vec3;
+  // The particle's own pressure in this sum is its neighbourhood's minimum.
+  MPS_HD Self self(int i) const { return {p.pos[i], p.min_pressure[i]}; }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     Vec3 d = o.r - s.r;
     real r2 = norm2(d);
-    if (r2 >= k.re_gradient * k.re_gradient || !is_pressure_neighbour(o.type, k)) return;
-    if (o.pressure < acc.least) acc.least = o.pressure;
-    if (r2 == real(0)) return;
-    const real w = gradient_weight<W>(r2, k.re_gradient);
-    acc.relative += ((o.pressure - s.pressure) * w) * d;
-    acc.direction += w * d;
+    if (!pair_within(r2, k.re_gradient) || !is_pressure_neighbour(o.type, k)) return;
+    acc += ((o.pressure - s.pressure) * gradient_weight<W>(r2, k.re_gradient)) * d;
   }
-  MPS_HD void finish(int i, const Self& s, Acc acc) const {
-    const real least = acc.least < s.pressure ? acc.least : s.pressure;
-    p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) *
-                 (acc.relative + (s.pressure - least) * acc.direction);
+  MPS_HD void finish(int i, const Self&, Acc acc) const {
+    p.accel[i] = (-real(k.dim) / (k.n0_gradient * k.rho)) * acc;
   }
 };
 

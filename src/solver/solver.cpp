@@ -96,6 +96,8 @@ void Solver::run_stages() {
   }
   timed(kDensity, [&] { backend_->density_and_pressure(); });
   hook(StepHooks::kAfterDensity);
+  if (params_.gradient_form == GradientForm::kMinimum)
+    timed(kMinPressure, [&] { backend_->min_pressure(); });
   timed(kGradient, [&] { backend_->gradient_and_correct(dt_); });
 }
 
