@@ -66,20 +66,28 @@ Record wall_elevation_difference(const Case& c, double end) {
   });
 }
 
-// Zero crossings (about the mean) after `from`, linearly interpolated.
-std::vector<double> crossings(const Record& r, double from) {
-  double mean = 0;
-  int n = 0;
-  for (std::size_t i = 0; i < r.time.size(); ++i)
-    if (r.time[i] >= from) mean += r.signal[i], ++n;
-  mean /= n;
+// Zero crossings of signal - level after `from`, linearly interpolated. `level` is the
+// signal at rest, known by symmetry (0 for eta_L - eta_R, the tank's middle for the
+// centre of mass): the mean of a decaying record that does not span whole periods is
+// not, and moved the period of these records by up to 2 %.
+std::vector<double> crossings(const Record& r, double from, double level) {
   std::vector<double> z;
   for (std::size_t i = 1; i < r.time.size(); ++i) {
     if (r.time[i - 1] < from) continue;
-    const double a = r.signal[i - 1] - mean, b = r.signal[i] - mean;
+    const double a = r.signal[i - 1] - level, b = r.signal[i] - level;
     if ((a < 0) != (b < 0)) z.push_back(r.time[i - 1] + (r.time[i] - r.time[i - 1]) * a / (a - b));
   }
   return z;
+}
+
+// The period from the first to the last of the crossings z (two per period).
+double period_of(const std::vector<double>& z) {
+  return z.size() < 3 ? 0 : 2 * (z.back() - z.front()) / double(z.size() - 1);
+}
+
+void print_period(const std::string& what, double period, double T1) {
+  std::cout << "  " << what << ": period " << period << " s, theory " << T1 << " s ("
+            << 100 * (period / T1 - 1) << " %)\n";
 }
 
 double largest(const Record& r, double from, double to) {
@@ -98,37 +106,40 @@ Case shaken(double frequency, double cycles) {
 }
 
 // Two cycles of excitation at f1 (A = 5 mm), then free sloshing: the period from the
-// zero crossings over three free periods, against theory within 2 %.
-//
-// NOT MET, so disabled: the paper's p-flow scheme (the sum gradient, the default before
-// 2026-12-16) sloshes at 0.72-0.74 s, 15-17 % short of
-// T1 = 0.868 s, the same at l0 = 0.01 and 0.005 m (h / l0 = 20 and 40) and at
-// c = 15 and 30 m/s, so neither resolution nor compressibility explains it; the
-// textbook scheme gives 0.91-0.95 s, 5-9 % long (measured 2026-12-16; report of the
-// motion branch). Run with --gtest_also_run_disabled_tests.
-TEST(Sloshing, DISABLED_FreeSurfaceOscillatesAtTheFirstNaturalPeriod) {
+// zero crossings of eta_L - eta_R over three free periods, against theory within 2 %.
+// The case corrects the pressure gradient with the matrix (docs/physics.md section 11,
+// Open questions "Sloshing period"). Measured on 2026-12-16 (CPU): 0.853 s (-1.7 %) at
+// l0 = 10 mm (1.0 % by a damped-sine fit), FORCED5_FIGURES; uncorrected (the
+// default) 0.82 s (-5.3 %, fit of the centre of mass: its gauge signal is too noisy for
+// crossings).
+TEST(Sloshing, FreeSurfaceOscillatesAtTheFirstNaturalPeriod) {
   const double T1 = first_mode_period(0.5, 0.2, 9.81);
   const Case c = shaken(1 / T1, 2);
   const double stop = c.physics.motions[0].stop;
   const Record r = wall_elevation_difference(c, stop + 3.4 * T1);
-  const std::vector<double> z = crossings(r, stop + 0.1);
+  const std::vector<double> z = crossings(r, stop + 0.1, 0);
   ASSERT_GE(z.size(), 5u) << "no free oscillation";
-  const double period = 2 * (z.back() - z.front()) / double(z.size() - 1);
-  std::cout << "  " << z.size() << " zero crossings: period " << period << " s, theory " << T1
-            << " s (" << 100 * (period / T1 - 1) << " %)\n";
-  EXPECT_NEAR(period, T1, 0.02 * T1);
+  print_period(std::to_string(z.size()) + " zero crossings", period_of(z), T1);
+  EXPECT_NEAR(period_of(z), T1, 0.02 * T1);
 }
 
-// A standing wave released from rest: the same tank (L = 0.5 m, h = 0.2 m) with the
-// surface at h + A cos(pi x / L), A = 1 cm, as lattice columns of fluid (l0 = 5 mm,
-// 100 x 40 particles). Only the first mode is in it, so the fluid's centre of mass
-// swings at w1: its period from the zero crossings about the mean.
-std::string standing_wave_case(const std::string& physics) {
+// The standing-wave tanks below: L = 0.5 m, h = 0.2 m, c = 15 m/s, `physics` added to
+// [physics], `particles` to [particles], then `fluid` (the water's tables).
+std::string tank_case(double l0, const std::string& physics, const std::string& particles,
+                      const std::string& fluid) {
+  std::ostringstream o;
+  o << "[case]\nname = \"standing_wave\"\ndim = 2\n[particles]\nspacing = " << l0 << "\n"
+    << particles << "\n[physics]\nsound_speed = 15.0\ngravity = [0.0, -9.81]\n"
+    << physics << "\n[time]\nend = 3.0\n[output]\ninterval = 1.0\n[tank]\ninterior = [0.5, 0.4]\n"
+    << fluid;
+  return o.str();
+}
+
+// A standing wave released from rest: the surface at h + A cos(pi x / L), A = 1 cm, as
+// lattice columns of fluid (l0 = 5 mm, 100 x 40 particles), at zero pressure.
+std::string staircase_case(const std::string& physics) {
   const double l0 = 0.005, L = 0.5, h = 0.2, A = 0.01;
   std::ostringstream o;
-  o << "[case]\nname = \"standing_wave\"\ndim = 2\n[particles]\nspacing = " << l0
-    << "\n[physics]\nsound_speed = 15.0\ngravity = [0.0, -9.81]\n"
-    << physics << "\n[time]\nend = 2.0\n[output]\ninterval = 1.0\n[tank]\ninterior = [0.5, 0.4]\n";
   for (int i = 0; i < static_cast<int>(std::lround(L / l0)); ++i) {
     // Column i (x = i l0) holds the lattice points below the surface, whose height is
     // measured from the floor face at -l0/2.
@@ -137,7 +148,7 @@ std::string standing_wave_case(const std::string& physics) {
     o << "[[fluid]]\nshape = \"box\"\norigin = [" << x - 0.25 * l0 << ", " << -0.25 * l0
       << "]\nsize = [" << 0.5 * l0 << ", " << (double(points) - 0.5) * l0 << "]\n";
   }
-  return o.str();
+  return tank_case(l0, physics, "", o.str());
 }
 
 // The fluid's centre of mass along x.
@@ -149,29 +160,61 @@ double fluid_centre_x(const ParticleSet& p) {
   return x / double(n);
 }
 
-double centre_of_mass_period(const std::string& physics, double end) {
-  const Case c = parse_case(standing_wave_case(physics), "standing_wave.toml");
+// The period of the centre of mass's swing, from its crossings of the tank's middle
+// (the wall faces are at -l0/2 and L - l0/2).
+double centre_of_mass_period(const Case& c, double end) {
   Solver s(c, {});
   const Record r = sample(s, end, fluid_centre_x);
-  const std::vector<double> z = crossings(r, 0);
-  if (z.size() < 3) return 0;
-  return 2 * (z.back() - z.front()) / double(z.size() - 1);
+  return period_of(crossings(r, 0, 0.5 * (0.5 - c.physics.l0)));
 }
 
-// The default scheme (minimum-form gradient with collision) against linear theory
-// within 2 %, the check. NOT MET, so disabled. Measured on 2026-12-16 (CPU,
-// this case; docs/physics.md section 5): the default gives 0.817 s (-5.9 %); the
-// minimum form without collision 0.844-0.853 s (-2 to -3 %), but it blows up in fine
-// dam breaks; the paper's sum form 0.755-0.767 s (-12 to -13 %). With the collision the
-// motion is chaotic: two runs that differ by rounding alone give periods 4 % apart at
-// l0 = 10 mm, so a 2 % check needs finer spacings or longer records than a CPU test
-// affords. Run with --gtest_also_run_disabled_tests.
+// The staircase standing wave (mode 1 holds 99 % of its centre of mass's swing: the
+// rounding's modes 3, 5, 7 enter it with 1/n^2) against theory within 2 %, with the
+// matrix-corrected gradient. NOT MET, so disabled; it also takes minutes, not seconds.
+// Measured on 2026-12-16 (CPU): 0.843 s (-2.9 %); the uncorrected default 0.817 s
+// (-5.9 %). At l0 = 10 mm the matrix gives -1.8 % (fit -3.2 %). What makes this start
+// shorter than the velocity start below is not known (docs/physics.md, Open questions,
+// "Sloshing period"). Run with --gtest_also_run_disabled_tests.
 TEST(Sloshing, DISABLED_StandingWaveHasTheFirstModePeriod) {
   const double T1 = first_mode_period(0.5, 0.2, 9.81);
+  const Case c = parse_case(staircase_case("gradient_correction = \"matrix\""), "staircase.toml");
+  const double period = centre_of_mass_period(c, 1.9);
+  print_period("staircase, matrix-corrected gradient", period, T1);
+  EXPECT_NEAR(period, T1, 0.02 * T1);
+}
+
+// The first mode started from its own velocity field: a flat surface at h, each column
+// compressed to hydrostatic pressure (so the water neither falls nor rings first), and
+// the linear mode's velocity at the instant its surface crosses the level,
+// eta = A cos(kx) sin(w1 t), phi = (A w1 / k) cos(kx) cosh(k y) / sinh(k h):
+//   u = -A w1 sin(kx) cosh(k y) / sinh(k h),   v = A w1 cos(kx) sinh(k y) / sinh(k h)
+// with x and y from the wall and floor faces (-l0/2). Nothing else is in it.
+Case first_mode_case(double l0, double A, const std::string& physics) {
+  const double L = 0.5, h = 0.2, k = kPi / L, w1 = 2 * kPi / first_mode_period(L, h, 9.81);
+  std::ostringstream fluid;
+  fluid << "[fluid]\nsize = [" << L - 0.5 * l0 << ", " << h - 0.5 * l0 << "]\n";
+  Case c = parse_case(tank_case(l0, physics, "initial_pressure = \"hydrostatic\"", fluid.str()),
+                      "first_mode.toml");
+  const double scale = A * w1 / std::sinh(k * h);
+  for (std::size_t i = 0; i < c.particles.size(); ++i) {
+    if (c.particles.type[i] != kFluid) continue;
+    const double x = c.particles.position[i].x + 0.5 * l0, y = c.particles.position[i].y + 0.5 * l0;
+    c.particles.velocity[i].x = real(-scale * std::sin(k * x) * std::cosh(k * y));
+    c.particles.velocity[i].y = real(scale * std::cos(k * x) * std::sinh(k * y));
+  }
+  return c;
+}
+
+// That start at l0 = 10 mm (h / l0 = 20), A = 2 cm (ka = 0.13: the nonlinear correction
+// of the standing wave's frequency, Tadjbakhsh & Keller 1960, is -0.1 %), with the
+// matrix-corrected gradient, over two periods, against theory within 2 %.
+// Measured on 2026-12-16 (CPU): 0.860 s (-0.9 %); at l0 = 5 mm +0.7 to +0.9 %; with the
+// uncorrected default gradient 0.823 s (-5.2 %, fit).
+TEST(Sloshing, FirstModeStartedFromItsVelocityHasTheFirstModePeriod) {
+  const double T1 = first_mode_period(0.5, 0.2, 9.81);
   const double period =
-      centre_of_mass_period("pressure_gradient = \"minimum\"\ncollision = true", 1.9);
-  std::cout << "  minimum gradient + collision: period " << period << " s, theory " << T1 << " s ("
-            << 100 * (period / T1 - 1) << " %)\n";
+      centre_of_mass_period(first_mode_case(0.01, 0.02, "gradient_correction = \"matrix\""), 1.9);
+  print_period("first mode, matrix-corrected gradient", period, T1);
   EXPECT_NEAR(period, T1, 0.02 * T1);
 }
 
@@ -179,7 +222,8 @@ TEST(Sloshing, DISABLED_StandingWaveHasTheFirstModePeriod) {
 // an oscillator q'' + w1^2 q = F w^2 sin(w t): at resonance the amplitude grows as
 // F w1 t / 2, 9.4 F after three cycles; at w = w1 / 2 it stays below F w^2 / (w1^2 -
 // w^2) (1 + w / w1) = F / 2. The ratio is about 19 undamped; the test asks for 3,
-// margin for the damping and for the scheme's own first period (15 % off, above).
+// margin for the damping. Measured on 2026-12-16 (CPU, matrix-corrected gradient):
+// 3.0 cm in the first cycle, 8.9 cm in the third; 1.3 cm at most at f1 / 2.
 TEST(Sloshing, ForcingNearTheNaturalPeriodGrowsFarFromItStaysSmall) {
   const double T1 = first_mode_period(0.5, 0.2, 9.81), f1 = 1 / T1;
   const Record near = wall_elevation_difference(shaken(f1, 3), 3 * T1);
