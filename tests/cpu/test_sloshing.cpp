@@ -109,7 +109,7 @@ Case shaken(double frequency, double cycles) {
 // zero crossings of eta_L - eta_R over three free periods, against theory within 2 %.
 // The case corrects the pressure gradient with the matrix (docs/physics.md section 11,
 // Open questions "Sloshing period"). Measured on 2026-12-16 (CPU): 0.853 s (-1.7 %) at
-// l0 = 10 mm (1.0 % by a damped-sine fit), FORCED5_FIGURES; uncorrected (the
+// l0 = 10 mm (-1.0 % by a damped-sine fit), 0.865 s (-0.3 %) at 5 mm; uncorrected (the
 // default) 0.82 s (-5.3 %, fit of the centre of mass: its gauge signal is too noisy for
 // crossings).
 TEST(Sloshing, FreeSurfaceOscillatesAtTheFirstNaturalPeriod) {
@@ -168,13 +168,14 @@ double centre_of_mass_period(const Case& c, double end) {
   return period_of(crossings(r, 0, 0.5 * (0.5 - c.physics.l0)));
 }
 
-// The staircase standing wave (mode 1 holds 99 % of its centre of mass's swing: the
+// The staircase standing wave (mode 1 holds over 99 % of its centre of mass's swing: the
 // rounding's modes 3, 5, 7 enter it with 1/n^2) against theory within 2 %, with the
 // matrix-corrected gradient. NOT MET, so disabled; it also takes minutes, not seconds.
-// Measured on 2026-12-16 (CPU): 0.843 s (-2.9 %); the uncorrected default 0.817 s
-// (-5.9 %). At l0 = 10 mm the matrix gives -1.8 % (fit -3.2 %). What makes this start
-// shorter than the velocity start below is not known (docs/physics.md, Open questions,
-// "Sloshing period"). Run with --gtest_also_run_disabled_tests.
+// Measured on 2026-12-16 (CPU): 0.848 s (-2.3 %; fit -2.7 %); at l0 = 10 mm -2.6 %
+// (fit -3.2 %), -2.2 % from a hydrostatic start; the uncorrected default -5.9 % (5 mm,
+// about the record's mean) and -4.0 % (10 mm). What makes this start shorter than the
+// velocity start below is not known (docs/physics.md, Open questions, "Sloshing
+// period"). Run with --gtest_also_run_disabled_tests.
 TEST(Sloshing, DISABLED_StandingWaveHasTheFirstModePeriod) {
   const double T1 = first_mode_period(0.5, 0.2, 9.81);
   const Case c = parse_case(staircase_case("gradient_correction = \"matrix\""), "staircase.toml");
