@@ -111,9 +111,8 @@ Case shaken(double frequency, double cycles) {
 // Open questions "Sloshing period"). Measured on 2026-12-16 (CPU): 0.853 s (-1.7 %) at
 // l0 = 10 mm (-1.0 % by a damped-sine fit; forced at 4 or 6 mm instead, -0.3 and
 // -0.4 %: this run is at the short end of a 1.5 % scatter), 0.865 s (-0.3 %) at 5 mm;
-// uncorrected (the
-// default) 0.82 s (-5.3 %, fit of the centre of mass: its gauge signal is too noisy for
-// crossings).
+// uncorrected (the default) 0.82 s (-5.3 %, fit of the centre of mass: its gauge signal
+// is too noisy for crossings).
 TEST(Sloshing, FreeSurfaceOscillatesAtTheFirstNaturalPeriod) {
   const double T1 = first_mode_period(0.5, 0.2, 9.81);
   const Case c = shaken(1 / T1, 2);
