@@ -74,6 +74,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.list_batch = e.list_batch;
   cfg.list_compact = e.list_compact;
   cfg.list_builder = e.list_builder;
+  cfg.least_pressure_pass = e.least_pressure_pass;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
   if (cfg.engine == Engine::kWarp && cfg.block_size % 32 != 0)
@@ -254,8 +255,9 @@ void CudaBackend::smooth_output_pressure() {
   launch_smoothed_pressure(args());
 }
 
+// Where the gradient pass finds the least pressure itself, the step has no pass for it.
 void CudaBackend::min_pressure() {
-  launch_min_pressure(args());
+  if (!finds_least_pressure_in_gradient(cfg_)) launch_min_pressure(args());
 }
 
 void CudaBackend::gradient_and_correct(double) {

@@ -19,6 +19,8 @@
 #include <cstddef>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
 
 #include "bucket_rows.cuh"
 #include "bucket_tiles.cuh"
@@ -132,6 +134,32 @@ __device__ __forceinline__ void shuffle_combine(CorrectedGradientAcc& a, int lan
   shuffle_combine(a.moment, lane_mask);
 }
 
+// ---- a thread per particle: the least pressure first ------------------------------------
+// The minimum form reads each particle's least neighbour pressure (MinPressureTerm). The
+// engines that give a particle one thread (thread, list) walk its neighbours twice, the
+// least pressure first, instead of in a pass of its own: a launch and a pass over every
+// neighbour fewer per step.
+template <class Term>
+struct LeastPressureFirst : Term {
+  MPS_HD MinPressureTerm prepass() const { return {this->p, this->k}; }
+};
+template <class T, class = void>
+struct has_prepass : std::false_type {};
+template <class T>
+struct has_prepass<T, std::void_t<decltype(std::declval<const T&>().prepass())>> : std::true_type {
+};
+
+// One particle's pass, visit(term, acc, self) adding its neighbours: the prepass first
+// where the term has one (its finish stores what term.self reads).
+template <class Term, class Visit>
+__device__ __forceinline__ void particle_pass(const Term& term, int i, const Visit& visit) {
+  if constexpr (has_prepass<Term>::value) particle_pass(term.prepass(), i, visit);
+  const auto self = term.self(i);
+  typename Term::Acc acc{};
+  visit(term, acc, self);
+  term.finish(i, self, acc);
+}
+
 // ---- thread ----------------------------------------------------------------------------
 template <class Term>
 __global__ void thread_kernel(Term term, DeviceBuckets g) {
@@ -139,10 +167,9 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
   if (i >= g.num_particles) return;
   const int b = g.bucket_of_particle[i];
   if (b >= g.num_buckets || !term.applies(i)) return;  // the sentinel bucket: inactive
-  const auto self = term.self(i);
-  typename Term::Acc acc{};
-  for_each_candidate(g, b, [&](int j) { term.add(acc, self, term.other(j)); });
-  term.finish(i, self, acc);
+  particle_pass(term, i, [&](const auto& t, auto& acc, const auto& self) {
+    for_each_candidate(g, b, [&](int j) { t.add(acc, self, t.other(j)); });
+  });
 }
 
 // ---- list ------------------------------------------------------------------------------
@@ -153,24 +180,24 @@ template <int kBatch, class Entry, class Term>
 __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= g.num_particles || !term.applies(i)) return;
-  const auto self = term.self(i);
-  typename Term::Acc acc{};
   const int n = g.list.count[i];
   const std::size_t pitch = std::size_t(g.list.pitch);
-  const Entry* next = entries + i;
-  int k = 0;
-  for (; k + kBatch <= n; k += kBatch, next += kBatch * pitch) {
-    Entry e[kBatch];
+  particle_pass(term, i, [&](const auto& t, auto& acc, const auto& self) {
+    using Other = typename std::decay_t<decltype(t)>::Other;
+    const Entry* next = entries + i;
+    int k = 0;
+    for (; k + kBatch <= n; k += kBatch, next += kBatch * pitch) {
+      Entry e[kBatch];
 #pragma unroll
-    for (int b = 0; b < kBatch; ++b) e[b] = next[b * pitch];
-    typename Term::Other o[kBatch];
+      for (int b = 0; b < kBatch; ++b) e[b] = next[b * pitch];
+      Other o[kBatch];
 #pragma unroll
-    for (int b = 0; b < kBatch; ++b) o[b] = term.other(list_neighbour(i, e[b]));
+      for (int b = 0; b < kBatch; ++b) o[b] = t.other(list_neighbour(i, e[b]));
 #pragma unroll
-    for (int b = 0; b < kBatch; ++b) term.add(acc, self, o[b]);
-  }
-  for (; k < n; ++k, next += pitch) term.add(acc, self, term.other(list_neighbour(i, *next)));
-  term.finish(i, self, acc);
+      for (int b = 0; b < kBatch; ++b) t.add(acc, self, o[b]);
+    }
+    for (; k < n; ++k, next += pitch) t.add(acc, self, t.other(list_neighbour(i, *next)));
+  });
 }
 
 template <int kBatch, class Term>
@@ -248,12 +275,17 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
                    cudaStream_t stream, const char* stage) {
   if (g.num_buckets == 0) return;
   const int block = cfg.block_size;
+  // A term with a prepass runs only on the engines with a thread per particle.
+  constexpr bool kAnyEngine = !has_prepass<Term>::value;
+  if (!kAnyEngine && cfg.engine != Engine::kList && cfg.engine != Engine::kThread)
+    throw std::logic_error(std::string(stage) + ": a prepass needs a thread per particle");
   switch (cfg.engine) {
     case Engine::kOpt1:
-      opt1_kernel<<<(g.num_buckets + block - 1) / block, block, 0, stream>>>(term, g);
+      if constexpr (kAnyEngine)
+        opt1_kernel<<<(g.num_buckets + block - 1) / block, block, 0, stream>>>(term, g);
       break;
     case Engine::kOpt2:
-      opt2_kernel<<<g.num_buckets, block, 0, stream>>>(term, g);
+      if constexpr (kAnyEngine) opt2_kernel<<<g.num_buckets, block, 0, stream>>>(term, g);
       break;
     case Engine::kThread:
       if (g.num_particles > 0)
@@ -270,15 +302,17 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
       else
         launch_list<4>(term, g, block, stream);
       break;
-    case Engine::kWarp: {
-      const int warps_per_block = block / 32;
-      warp_kernel<<<(g.num_buckets + warps_per_block - 1) / warps_per_block, block, 0, stream>>>(
-          term, g);
+    case Engine::kWarp:
+      if constexpr (kAnyEngine) {
+        const int warps_per_block = block / 32;
+        warp_kernel<<<(g.num_buckets + warps_per_block - 1) / warps_per_block, block, 0, stream>>>(
+            term, g);
+      }
       break;
-    }
     case Engine::kTile:
-      tile_kernel<<<g.tiles.max_count, block, tile_staging_bytes<typename Term::Other>(), stream>>>(
-          term, g);
+      if constexpr (kAnyEngine)
+        tile_kernel<<<g.tiles.max_count, block, tile_staging_bytes<typename Term::Other>(),
+                      stream>>>(term, g);
       break;
     case Engine::kSimd:
       throw std::logic_error(std::string(stage) + ": simd is a CPU engine");

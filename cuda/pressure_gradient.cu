@@ -6,6 +6,12 @@ namespace mps::cuda {
 
 void launch_pressure_gradient(const StageArgs& a) {
   with_gradient_term(a.scheme, a.gradient_form, a.gradient_correction, a.p, a.k, [&](auto term) {
+    using Term = decltype(term);
+    if constexpr (Term::kReadsLeastPressure) {
+      if (finds_least_pressure_in_gradient(a.cfg))
+        return launch_engine(LeastPressureFirst<Term>{term}, a.g, a.cfg, a.stream,
+                             "pressure gradient");
+    }
     launch_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
   });
 }

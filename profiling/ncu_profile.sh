@@ -10,12 +10,13 @@ out=${2:-${OUT:-profiling}}
 mkdir -p "$out"
 for pair in "thread_density:thread_kernel<mps::NumberDensityTerm" \
   "list_density:list_kernel<.*NumberDensityTerm" "list_gradient:list_kernel<.*SumGradientTerm" \
-  "list_viscosity:list_kernel<.*ViscosityTerm" "list_build:build_list_kernel" \
+  "list_viscosity:list_kernel<.*ViscosityTerm" "list_build:build_list_by_threads_kernel" \
+  "list_build_staged:build_list_by_threads_staged_kernel" \
   "tile_density:tile_kernel<.*NumberDensityTerm" "bucket_tiles:cut_rows_kernel"; do
   name=${pair%%:*}
   kernel=${pair#*:}
   skip=5
-  case $kernel in build_list_kernel | cut_rows_kernel) skip=0 ;; esac  # at the sorts only
+  case $kernel in build_list* | cut_rows_kernel) skip=0 ;; esac  # at the sorts only
   ncu --clock-control none --kernel-name-base demangled --kernel-name regex:"$kernel" \
     --launch-skip $skip --launch-count 2 \
     --section SpeedOfLight --section LaunchStats --section Occupancy \

@@ -237,6 +237,7 @@ struct VelocityTermBase {
 struct PressureTermBase {
   ParticleView p;
   StageConstants k;
+  static constexpr bool kReadsLeastPressure = false;
   struct Self {
     Vec3 r;
     real pressure;
@@ -317,6 +318,7 @@ template <class W>
 struct MinimumGradientTerm : PressureTermBase {
   using Weights = W;
   using Acc = Vec3;
+  static constexpr bool kReadsLeastPressure = true;  // MinPressureTerm's, in min_pressure
   // The particle's own pressure in this sum is its neighbourhood's minimum.
   MPS_HD Self self(int i) const { return {p.pos[i], p.min_pressure[i]}; }
   MPS_HD real pressure_term(const Self& s, const Other& o) const { return o.pressure - s.pressure; }
