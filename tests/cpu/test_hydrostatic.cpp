@@ -107,10 +107,13 @@ TEST(Hydrostatic, ShippedCaseMatchesWeightOfWater) {
   EXPECT_EQ(p.lost, 0);
 }
 
-// The target: the bottom fluid layer within 3 % of rho g h. NOT MET with the
-// default scheme (the minimum-form gradient with collision): -3.6 % here (2026-12-16,
-// CPU), the lower layers 2.5-3.6 % of rho g H low; the paper's sum form gave -2.9 %. The
-// validation suite's shorter average (t = 0.1-0.4 s) gives -2.7 % (docs/validation.md).
+// The target: the bottom fluid layer and every layer within 3 % of rho g h.
+// NOT MET here by a small margin: with the case's corrective-matrix gradient (since
+// 2026-12-16) the bottom layer is -3.0 % and the worst layer 3.2 % of rho g H (CPU, 2
+// threads); without it -3.6 % and 3.6 %. The validation suite's average over
+// snapshots every 0.01 s of the same case and window gives -1.7 % and 2.6 % with the
+// matrix, -2.8 % and 2.7 % without (docs/validation.md): the acoustic ringing (period
+// 4H/c = 0.053 s) makes the mean depend on the sampling by about 1 %.
 // Run with --gtest_also_run_disabled_tests.
 TEST(Hydrostatic, DISABLED_ShippedCaseBottomLayerWithinThreePercent) {
   const Profile p = run_shipped_case({});
