@@ -1,80 +1,54 @@
 // Piston wave maker (cases/wavemaker2d.toml) against linear wave-maker theory (Biesel &
 // Suquet 1951; Dean & Dalrymple 1991, sec. 6.3): H / S = 2 (cosh 2kh - 1) / (sinh 2kh +
-// 2kh), w^2 = g k tanh kh. h = 0.2 m, T = 1 s, S = 3 cm: H = 3.05 cm.
+// 2kh), w^2 = g k tanh kh. h = 0.2 m, T = 1 s, S = 3 cm: H = 3.05 cm. The flume, the
+// theory and the gauges' sine fit are in tests/support/wave_flume.hpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <iostream>
-#include <string>
 
-#include "app/probes.hpp"
-#include "mps/case.hpp"
-#include "mps/solver.hpp"
+#include "support/wave_flume.hpp"
 
 namespace mps {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
-double wave_number(double w, double h, double g) {
-  double k = w * w / g;
-  for (int i = 0; i < 200; ++i) k = w * w / (g * std::tanh(k * h));
-  return k;
+// Linear theory has no damping (the viscous decay, 2 nu k^2 / c_g, is 6e-5 /m): the wave
+// keeps its height along the flume. At l0 = 0.02 m, fitted from 2 to 4 s at gauges 0.3
+// (1.5 h: the first evanescent mode, k1 = 14.3 /m, is down to e^-4.3) to 1.2 m (before the
+// far wall's reflection), H(x) = H0 exp(-delta x) may lose at most the issue's 10 % over
+// the issue's 0.6 m: delta < -ln(0.9) / 0.6 = 0.176 /m. Measured with the case's
+// matrix-corrected gradient and extrapolated wall pressure: 0.11 /m (0.01 /m with nu = 0);
+// with the plain gradient 1.25 /m (2026-12-16).
+TEST(Wavemaker, WaveKeepsItsHeightAlongTheFlume) {
+  const Case c = wave_flume::short_flume(0.02);
+  Solver s(c, {});
+  const auto heights = wave_flume::run_and_fit(s, c, {0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.2}, 2.0);
+  ASSERT_EQ(heights.size(), 7u) << "the run stopped with a non-finite speed";
+  const wave_flume::Decay decay = wave_flume::exponential_fit(heights);
+  wave_flume::report(0.02, heights, decay, wave_flume::theory_height(c));
+  EXPECT_LT(decay.rate, -std::log(0.9) / 0.6);
 }
 
-// The flume shortened to 2.5 m (the far wall's reflection is back at 0.6 m after
-// (5 - 0.6) / c_g = 4.7 s) and run to 4 s; the gauge at 0.6 m (3 h from the piston: the
-// evanescent modes are down to e^-7) is fitted with a sine of the piston's frequency
-// over 2 to 4 s (waves made after the 1 s ramp), which averages out the gauge's
-// particle-scale jitter; H is twice the fitted amplitude.
+// The issue's check: the height at the gauge 0.6 m from the piston (3 h: the evanescent
+// modes are down to e^-7), fitted over 2 to 4 s (waves made after the 1 s ramp), at
+// l0 = 0.02 m, the spacing CI can afford.
 //
-// NOT MET, so disabled: at l0 = 0.02 m (10 particles over the depth) the fit gives
-// H = 1.64 cm, H / S = 0.55, 46 % below theory (2026-12-16, report of the motion
-// branch); finer spacings were not run. Run with --gtest_also_run_disabled_tests.
+// NOT MET at this spacing, so disabled (docs/physics.md "Open questions", "Wave maker
+// height"): with the case's corrected gradient the waves hardly decay but are 10-15 %
+// low all along the flume, H / theory = 0.87 at 0.6 m (0.81 with nu = 0); 0.945 at the
+// case's l0 = 0.01 m (the mean over the gauges 0.85 and 0.92: the deficit about halves
+// with the spacing; tests/gpu/test_cuda_wavemaker.cpp holds the check at 5 and 2.5 mm).
+// With the plain gradient 0.46 (0.02 m) and 0.60 (0.01 m), 2026-12-16. Run with
+// --gtest_also_run_disabled_tests.
 TEST(Wavemaker, DISABLED_WaveHeightOverStrokeMatchesLinearTheory) {
-  const Case c = load_case(
-      std::string(MPS_SOURCE_DIR) + "/cases/wavemaker2d.toml",
-      {"tank.interior=[2.5,0.4]", "fluid.size=[2.49,0.19]", "domain.max=[2.6,0.8]", "time.end=4"});
-  const MotionSpec& m = c.physics.motions.at(0);
-  const double h = 0.2, S = 2 * m.amplitude[0], w = 2 * kPi * m.frequency;
-  const double kh = wave_number(w, h, 9.81) * h;
-  const double theory = S * 2 * (std::cosh(2 * kh) - 1) / (std::sinh(2 * kh) + 2 * kh);
-  ProbeSpec gauge;
-  gauge.kind = ProbeSpec::Kind::kGauge;
-  gauge.position = {0.6, 0, 0};
-  gauge.radius = 1.5 * c.physics.l0;
+  const Case c = wave_flume::short_flume(0.02);
+  const double theory = wave_flume::theory_height(c);
   Solver s(c, {});
-  // Least squares of eta = a0 + a1 sin(w t) + a2 cos(w t): the normal equations' sums.
-  double M[3][3] = {}, b[3] = {};
-  double next = 0;
-  while (s.time() < c.run.end_time) {
-    s.step();
-    ASSERT_TRUE(std::isfinite(s.last_max_speed())) << "t = " << s.time();
-    if (s.time() < 2 || s.time() < next) continue;
-    next = s.time() + 0.01;
-    const double eta = probe_value(gauge, s.host_particles(), c.physics, c.physics.rho);
-    const double f[3] = {1, std::sin(w * s.time()), std::cos(w * s.time())};
-    for (int i = 0; i < 3; ++i) {
-      b[i] += f[i] * eta;
-      for (int j = 0; j < 3; ++j) M[i][j] += f[i] * f[j];
-    }
-  }
-  // Gaussian elimination of the 3 x 3 system.
-  for (int col = 0; col < 3; ++col)
-    for (int row = col + 1; row < 3; ++row) {
-      const double q = M[row][col] / M[col][col];
-      for (int k = col; k < 3; ++k) M[row][k] -= q * M[col][k];
-      b[row] -= q * b[col];
-    }
-  double a[3];
-  for (int i = 2; i >= 0; --i) {
-    a[i] = b[i];
-    for (int k = i + 1; k < 3; ++k) a[i] -= M[i][k] * a[k];
-    a[i] /= M[i][i];
-  }
-  const double H = 2 * std::hypot(a[1], a[2]);
-  std::cout << "  kh = " << kh << ": H = " << H << " m at x = 0.6 m, theory " << theory << " m ("
-            << 100 * (H / theory - 1) << " %), H / S = " << H / S << "\n";
+  const auto heights = wave_flume::run_and_fit(s, c, {0.6}, 2.0);
+  ASSERT_EQ(heights.size(), 1u) << "the run stopped with a non-finite speed";
+  const double H = heights[0].height;
+  std::cout << "  H = " << H << " m at x = 0.6 m, theory " << theory << " m ("
+            << 100 * (H / theory - 1) << " %)\n";
   EXPECT_NEAR(H, theory, 0.1 * theory);
 }
 
