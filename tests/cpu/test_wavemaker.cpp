@@ -17,8 +17,9 @@ namespace {
 // (1.5 h: the first evanescent mode, k1 = 14.3 /m, is down to e^-4.3) to 1.2 m (before the
 // far wall's reflection), H(x) = H0 exp(-delta x) may lose at most the 10 % over
 // the 0.6 m: delta < -ln(0.9) / 0.6 = 0.176 /m. Measured with the case's
-// matrix-corrected gradient and extrapolated wall pressure: 0.11 /m (0.01 /m with nu = 0);
-// with the plain gradient 1.25 /m (2026-12-16).
+// matrix-corrected gradient and extrapolated wall pressure: 0.11 /m (0.01-0.21 /m with
+// nu = 0, c = 30 m/s or half the time step: single runs scatter); with the plain gradient
+// 1.25 /m (0.5-1.25 /m), 2026-12-16.
 TEST(Wavemaker, WaveKeepsItsHeightAlongTheFlume) {
   const Case c = wave_flume::short_flume(0.02);
   Solver s(c, {});
