@@ -36,9 +36,10 @@ TEST(Wavemaker, WaveKeepsItsHeightAlongTheFlume) {
 //
 // NOT MET at this spacing, so disabled (docs/physics.md "Open questions", "Wave maker
 // height"): with the case's corrected gradient the waves hardly decay but are 10-15 %
-// low all along the flume, H / theory = 0.87 at 0.6 m (0.81 with nu = 0); 0.945 at the
-// case's l0 = 0.01 m (the mean over the gauges 0.85 and 0.92: the deficit about halves
-// with the spacing; tests/gpu/test_cuda_wavemaker.cpp holds the check at 5 and 2.5 mm).
+// low all along the flume, H / theory = 0.87 at 0.6 m (0.81 with nu = 0); 0.88-0.945 in
+// three runs at the case's l0 = 0.01 m (the mean over the gauges 0.85 at 0.02 m,
+// 0.88-0.92 at 0.01 m: the deficit falls slowly with the spacing;
+// tests/gpu/test_cuda_wavemaker.cpp holds the check at 5 and 2.5 mm).
 // With the plain gradient 0.46 (0.02 m) and 0.60 (0.01 m), 2026-12-16. Run with
 // --gtest_also_run_disabled_tests.
 TEST(Wavemaker, DISABLED_WaveHeightOverStrokeMatchesLinearTheory) {

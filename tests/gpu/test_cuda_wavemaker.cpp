@@ -5,8 +5,9 @@
 //
 // On the CPU (docs/physics.md "Open questions", "Wave maker height"), with the case's
 // matrix-corrected gradient and extrapolated wall pressure, H / theory at 0.6 m is 0.87
-// at l0 = 0.02 m and 0.945 at 0.01 m, the mean over the gauges 0.85 and 0.92: the
-// deficit about halves with the spacing.
+// at l0 = 0.02 m and 0.88-0.945 in three runs at 0.01 m, the mean over the gauges 0.85
+// and 0.88-0.92: the deficit falls with the spacing, slower than first order, so 5 mm
+// may still miss the 10 % that 2.5 mm should meet.
 #include <gtest/gtest.h>
 
 #include <cmath>
