@@ -74,7 +74,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.list_batch = e.list_batch;
   cfg.list_compact = e.list_compact;
   cfg.list_builder = e.list_builder;
-  cfg.least_pressure_pass = e.least_pressure_pass;
+  cfg.least_pressure_first = e.least_pressure_first;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
   if (cfg.engine == Engine::kWarp && cfg.block_size % 32 != 0)

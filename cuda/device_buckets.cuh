@@ -55,13 +55,13 @@ struct EngineConfig {
   int list_batch = 4;        // list engine: entries loaded at a time (1, 4 or 8)
   bool list_compact = true;  // list engine: 16-bit offsets where they fit
   ListBuilder list_builder = kDefaultListBuilder;
-  bool least_pressure_pass = false;  // see EngineEntry
+  bool least_pressure_first = false;  // see EngineEntry
 };
 
-// Engines that give each particle one thread, which can walk its neighbours twice: the
-// minimum form finds the least pressure in a first walk of the gradient pass there.
+// Where the minimum form finds the least pressure in a first walk of the gradient pass:
+// only an engine that gives each particle one thread can walk its neighbours twice.
 inline bool finds_least_pressure_in_gradient(const EngineConfig& cfg) {
-  return (cfg.engine == Engine::kList || cfg.engine == Engine::kThread) && !cfg.least_pressure_pass;
+  return (cfg.engine == Engine::kList || cfg.engine == Engine::kThread) && cfg.least_pressure_first;
 }
 
 // Engines that keep the sort (and the list) between rebuilds, until a pair could have

@@ -135,10 +135,10 @@ __device__ __forceinline__ void shuffle_combine(CorrectedGradientAcc& a, int lan
 }
 
 // ---- a thread per particle: the least pressure first ------------------------------------
-// The minimum form reads each particle's least neighbour pressure (MinPressureTerm). The
-// engines that give a particle one thread (thread, list) walk its neighbours twice, the
-// least pressure first, instead of in a pass of its own: a launch and a pass over every
-// neighbour fewer per step.
+// The minimum form reads each particle's least neighbour pressure (MinPressureTerm). An
+// engine that gives a particle one thread (thread, list) can walk its neighbours twice,
+// the least pressure first, instead of in a pass of its own: a launch and a pass over
+// every neighbour fewer per step (engine list-fusedmin, finds_least_pressure_in_gradient).
 template <class Term>
 struct LeastPressureFirst : Term {
   MPS_HD MinPressureTerm prepass() const { return {this->p, this->k}; }

@@ -45,10 +45,9 @@ struct EngineEntry {
   double bucket_skin;
   const char* summary;
   ListBuilder list_builder = kDefaultListBuilder;  // list engine: how its lists are built
-  // GPU engines with a thread per particle (thread, list): the minimum form's least
-  // pressure in its own pass instead of a first walk of the gradient pass (the A/B of
-  // profiling/RESULTS.md).
-  bool least_pressure_pass = false;
+  // List engine: the minimum form's least pressure found by a first walk of the gradient
+  // pass instead of in a pass of its own (engine list-fusedmin until measured on a GPU).
+  bool least_pressure_first = false;
 };
 
 inline constexpr EngineEntry kEngines[] = {
@@ -75,8 +74,9 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-staged", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "Verlet list as list, built with its entries staged in shared memory",
      ListBuilder::kStagedThreads},
-    {"list-minpass", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
-     "Verlet list as list, the least pressure in a pass of its own", kDefaultListBuilder, true},
+    {"list-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
+     "Verlet list as list, the least pressure found by the gradient pass's first walk",
+     kDefaultListBuilder, true},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density, viscosity, collision, gradient by vectorised candidate rows (others as opt1)"},
     {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,

@@ -41,7 +41,7 @@ const EngineCase kEngines[] = {{"opt1", 64},         {"opt2", 16},
                                {"list", 64},         {"list", 128},
                                {"list-batch1", 128}, {"list-batch8", 128},
                                {"list-wide", 128},   {"list-tilebuild", 128},
-                               {"list-staged", 128}, {"list-minpass", 128},
+                               {"list-staged", 128}, {"list-fusedmin", 128},
                                {"tile", 64},         {"tile", 128},
                                {"tile", 256}};
 
