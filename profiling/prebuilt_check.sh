@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# A GPU call with binaries built elsewhere, so that it spends no GPU-machine time
+# compiling: the GPU tests, the time to solution of the list engines, the stage profile,
+# the rebuild bench, compute-sanitizer on the staged list build and (with VT seconds) the
+# validation runs with the corrective matrix. Writes $OUT (default build-port/out).
+# Build on the other machine (sm_90, no -march=native so the binaries run on any x86-64
+# host, no MPI):
+#   cmake -S . -B build-port -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 \
+#     -DMPS_ENABLE_MPI=OFF -DMPS_NATIVE=OFF && cmake --build build-port --target mpsflow mps_tests_gpu mpsflow-bench
+# and carry build-port/{mpsflow,tests/mps_tests_gpu,profiling/mpsflow-bench} (56 MB).
+# The test binary reads the cases from its compiled-in source path (SOURCE_DIR, the
+# build machine's tree): linked to this tree when absent.
+#   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES)
+set -uo pipefail
+cd "$(dirname "$0")/.."
+B=${B:-build-port}
+OUT=${OUT:-$B/out}
+SOURCE_DIR=${SOURCE_DIR:-/work/main}
+mkdir -p "$OUT"
+export LD_LIBRARY_PATH=/usr/local/cuda/lib64:${LD_LIBRARY_PATH:-}
+T0=$(date +%s)
+el() { echo "[t=$(($(date +%s) - T0)) s] $*"; }
+[ -e "$SOURCE_DIR" ] || { mkdir -p "$(dirname "$SOURCE_DIR")" && ln -s "$PWD" "$SOURCE_DIR"; }
+nvidia-smi --query-gpu=name,driver_version,clocks.sm --format=csv,noheader
+lscpu | grep "Model name"
+if ! "$B/mpsflow" 2>&1 | grep -q usage; then
+  echo "the prebuilt mpsflow does not run here:"; "$B/mpsflow" 2>&1 | head -3
+  ldd "$B/mpsflow" | grep "not found"; exit 3
+fi
+timeout 90 "$B/tests/mps_tests_gpu" --gtest_brief=1 > "$OUT/gtest_gpu.txt" 2>&1
+echo "GPU tests rc=$?"; grep -E "PASSED|FAILED|SKIPPED" "$OUT/gtest_gpu.txt" | head -20; el tests
+mkdir -p "$OUT/tts"
+ENGINES="${ENGINES:-list list-fusedmin list-staged}" CASES=output LOGS="$OUT/tts" BUILDS="$B" \
+  timeout 45 profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&1
+cat "$OUT/tts.txt"; el tts
+timeout 15 "$B/mpsflow" run cases/dambreak.toml --backend cuda --profile-stages --out /tmp/prof \
+  --overwrite --quiet
+tail -n 14 /tmp/prof/run.log > "$OUT/profile_stages.txt"; cat "$OUT/profile_stages.txt"; el profile
+timeout 25 "$B/profiling/mpsflow-bench" cases/dambreak.toml --rebuild-only --steps 8000 \
+  --rebuild-reps 5 --markdown "$OUT/rebuild.md" > "$OUT/rebuild.txt" 2>&1
+cat "$OUT/rebuild.md"; el bench
+for tool in memcheck racecheck; do
+  timeout 30 compute-sanitizer --tool $tool --error-exitcode 9 "$B/mpsflow" run cases/dambreak_2d.toml \
+    --backend cuda --engine list-staged --steps 10 --out /tmp/san --overwrite --quiet \
+    > "$OUT/san_$tool.txt" 2>&1
+  echo "$tool rc=$?"; tail -n 2 "$OUT/san_$tool.txt"
+done
+el sanitizers
+if [ "${VT:-0}" -gt 0 ]; then
+  timeout "$VT" env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
+    --only surge_front wall_pressure_2d surge_front_2d_reference --mpsflow "$B/mpsflow" \
+    --work "$B/validation/matrix" --set 'physics.gradient_correction="matrix"' > "$OUT/validate.txt" 2>&1
+  out_abs=$(cd "$OUT" && pwd)
+  (cd "$B" && find validation -name 'snap_*.h5' -delete; tar czf "$out_abs/validation.tar.gz" validation)
+  el validation
+fi
