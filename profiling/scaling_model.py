@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Time per step of the dam break on N GPUs, from measured inputs (docs/scaling.md).
+
+t_step = t_compute + t_halo, no overlap (the device-halo design of issue 15 would hide
+t_halo behind the interior work where t_halo < t_compute):
+  t_compute = (particles / ranks) * imbalance / R
+  t_halo    = exchanges * latency + halo_max * bytes_per_copy / bandwidth
+Every input is printed with its source; run `profiling/scaling_model.py` to rebuild the
+table of docs/scaling.md.
+"""
+
+# Measured on one GPU (profiling/RESULTS.md): the list engine's whole step without a
+# sort, 1M-55M particles, H100: 1.9-2.05e9 particle-steps/s ("Scale" table, second
+# session); over the full 1 s dam break the mean step is 1.20x the median step
+# (rebuilds included: 0.2989 / 0.250 ms, H200, third session).
+RATE = 2.05e9 / 1.20  # particle-steps per second per GPU, rebuilds included
+
+# Bytes of one halo copy per step as HaloExchange sends them today (src/mpi/halo_exchange.cpp):
+# the full record at the step's begin (kParticleRecordBytes: position, velocity,
+# pressure, number density, type, body, id = 43 B), position + velocity after the
+# prediction and after the collision (24 B each), pressure + number density after the
+# density (8 B).
+BYTES_FULL = 43 + 24 + 24 + 8
+# The same halo kept between list rebuilds (one every 6.3 steps in the full run): the
+# record only at a rebuild, the refreshes every step.
+BYTES_KEPT = 43 / 6.3 + 24 + 24 + 8
+EXCHANGES = 4  # step begin, after prediction, after collision, after density
+
+# Links (vendor figures, per GPU and direction): NVLink 4 on H100 SXM, 450 GB/s; one
+# 400 Gb/s NDR InfiniBand port per GPU (DGX H100), 50 GB/s. Latency of one exchange
+# round (non-blocking to all peers, CUDA-aware MPI): 5 us within a host, 10 us across
+# hosts (typical published MPI GPU-to-GPU latencies; not measured here).
+LINKS = {"8 GPUs, one host (NVLink)": (450e9, 5e-6), "64 GPUs, 8 hosts (InfiniBand)": (50e9, 10e-6)}
+
+# Halo copies received by the busiest rank, bisection, on the initial particles of
+# cases/dambreak.toml (mpsflow-halo-volume, docs/scaling.md), at the finest spacing
+# this machine holds (l0 = 1.25 mm, 8.64M particles): 8 ranks 98,522 (work imbalance
+# 1.025), 64 ranks 70,070 (1.067). A halo is a surface: scaled by (l0_ref / l0)^2, with
+# the fluid count (6.87M at 1.25 mm) scaling as (l0_ref / l0)^3.
+HALO_REF = {8: (98522, 1.025), 64: (70070, 1.067)}
+FLUID_REF, TOTAL_REF = 6.87076e6, 8.63842e6
+
+
+def halo_at(total, ranks):
+    scale = (total / TOTAL_REF) ** (1 / 3)  # l0_ref / l0
+    copies, imbalance = HALO_REF[ranks]
+    return copies * scale**2, imbalance
+
+
+def main():
+    print(f"R = {RATE:.3g} particle-steps/s per GPU; {BYTES_FULL} B per halo copy per step "
+          f"today, {BYTES_KEPT:.1f} B with the halo kept between rebuilds")
+    print("| GPUs | particles | per GPU | compute | halo copies (busiest) | halo, every message "
+          "every step | halo kept between rebuilds | step | step, halo kept | step, halo hidden | "
+          "efficiency |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for (label, (bandwidth, latency)), ranks in zip(LINKS.items(), (8, 64)):
+        for total in (225e6, 2e9):
+            copies, imbalance = halo_at(total, ranks)
+            compute = total / ranks * imbalance / RATE
+            halo = [EXCHANGES * latency + copies * b / bandwidth for b in (BYTES_FULL, BYTES_KEPT)]
+            ideal = total / ranks / RATE
+            print(f"| {label} | {total:.3g} | {total / ranks:.3g} | {compute * 1e3:.1f} ms | "
+                  f"{copies:.3g} | {halo[0] * 1e3:.2f} ms | {halo[1] * 1e3:.2f} ms | "
+                  f"{(compute + halo[0]) * 1e3:.1f} ms | {(compute + halo[1]) * 1e3:.1f} ms | "
+                  f"{max(compute, halo[1]) * 1e3:.1f} ms | {ideal / (compute + halo[0]):.0%} |")
+
+
+if __name__ == "__main__":
+    main()
