@@ -10,11 +10,13 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
 #include <string_view>
+#include <utility>
 
 #include "case/case_document.hpp"
 #include "case/generator.hpp"
@@ -267,52 +269,53 @@ void check_known_keys(const casefile::Document& doc, const CaseReader& reader) {
   }
 }
 
+// A key naming one of a few choices, each an enum value: the one it names (the default's
+// name where it is absent), or an error listing the names.
+template <class E>
+E read_choice(const CaseReader& r, const Key& key, E fallback,
+              std::initializer_list<std::pair<const char*, E>> choices) {
+  const std::string name = r.string(key, to_string(fallback));
+  std::string names;
+  std::size_t k = 0;
+  for (const auto& [text, value] : choices) {
+    if (name == text) return value;
+    names += k == 0 ? "" : k + 1 == choices.size() ? " or " : ", ";
+    names.append("\"").append(text).append("\"");
+    ++k;
+  }
+  r.fail(key, *r.find(key), "must be " + names + " (got \"" + name + "\")");
+}
+
 Scheme read_scheme(const CaseReader& r) {
-  const Key key{"case", "scheme"};
-  const std::string name = r.string(key, "pflow");
-  if (name == "pflow") return Scheme::kPFlow;
-  if (name == "textbook") return Scheme::kTextbook;
-  r.fail(key, *r.find(key), "must be \"pflow\" or \"textbook\" (got \"" + name + "\")");
+  return read_choice(r, {"case", "scheme"}, Scheme::kPFlow,
+                     {{"pflow", Scheme::kPFlow}, {"textbook", Scheme::kTextbook}});
 }
 
 GradientForm read_gradient_form(const CaseReader& r) {
-  const Key key{"physics", "pressure_gradient"};
-  const std::string name = r.string(key, to_string(PhysicsParams{}.gradient_form));
-  if (name == "sum") return GradientForm::kSum;
-  if (name == "minimum") return GradientForm::kMinimum;
-  r.fail(key, *r.find(key), "must be \"sum\" or \"minimum\" (got \"" + name + "\")");
+  return read_choice(r, {"physics", "pressure_gradient"}, PhysicsParams{}.gradient_form,
+                     {{"sum", GradientForm::kSum}, {"minimum", GradientForm::kMinimum}});
 }
 
 GradientCorrection read_gradient_correction(const CaseReader& r) {
-  const Key key{"physics", "gradient_correction"};
-  const std::string name = r.string(key, to_string(PhysicsParams{}.gradient_correction));
-  if (name == "none") return GradientCorrection::kNone;
-  if (name == "matrix") return GradientCorrection::kMatrix;
-  r.fail(key, *r.find(key), "must be \"none\" or \"matrix\" (got \"" + name + "\")");
+  return read_choice(
+      r, {"physics", "gradient_correction"}, PhysicsParams{}.gradient_correction,
+      {{"none", GradientCorrection::kNone}, {"matrix", GradientCorrection::kMatrix}});
 }
 
 WallPressure read_wall_pressure(const CaseReader& r) {
-  const Key key{"physics", "wall_pressure"};
-  const std::string name = r.string(key, "density");
-  if (name == "density") return WallPressure::kNumberDensity;
-  if (name == "extrapolated") return WallPressure::kExtrapolated;
-  r.fail(key, *r.find(key), "must be \"density\" or \"extrapolated\" (got \"" + name + "\")");
+  return read_choice(
+      r, {"physics", "wall_pressure"}, WallPressure::kNumberDensity,
+      {{"density", WallPressure::kNumberDensity}, {"extrapolated", WallPressure::kExtrapolated}});
 }
 
 Shifting read_shifting(const CaseReader& r) {
-  const Key key{"physics", "shifting"};
-  const std::string name = r.string(key, to_string(PhysicsParams{}.shifting));
-  if (name == "none") return Shifting::kNone;
-  if (name == "fickian") return Shifting::kFickian;
-  r.fail(key, *r.find(key), "must be \"none\" or \"fickian\" (got \"" + name + "\")");
+  return read_choice(r, {"physics", "shifting"}, PhysicsParams{}.shifting,
+                     {{"none", Shifting::kNone}, {"fickian", Shifting::kFickian}});
 }
 
 OutputPressure read_output_pressure(const CaseReader& r) {
-  const Key key{"output", "pressure"};
-  const std::string name = r.string(key, "raw");
-  if (name == "raw") return OutputPressure::kRaw;
-  if (name == "smoothed") return OutputPressure::kSmoothed;
-  r.fail(key, *r.find(key), "must be \"raw\" or \"smoothed\" (got \"" + name + "\")");
+  return read_choice(r, {"output", "pressure"}, OutputPressure::kRaw,
+                     {{"raw", OutputPressure::kRaw}, {"smoothed", OutputPressure::kSmoothed}});
 }
 
 // [particles] initial_pressure: "zero" (the lattice as generated, n = n0) or
@@ -334,14 +337,9 @@ bool read_hydrostatic_start(const CaseReader& r) {
 void read_parallel(const CaseReader& r, RunParams& run) {
   const Key key{"parallel", "decomposition"};
   run.decomposition_given = r.find(key) != nullptr;
-  const std::string name = r.string(key, "bisection");
-  if (name == "bisection") {
-    run.decomposition = DecompositionKind::kBisection;
-  } else if (name == "slabs") {
-    run.decomposition = DecompositionKind::kSlabs;
-  } else {
-    r.fail(key, *r.find(key), "must be \"bisection\" or \"slabs\" (got \"" + name + "\")");
-  }
+  run.decomposition = read_choice(
+      r, key, DecompositionKind::kBisection,
+      {{"bisection", DecompositionKind::kBisection}, {"slabs", DecompositionKind::kSlabs}});
 }
 
 int read_dim(const CaseReader& r) {

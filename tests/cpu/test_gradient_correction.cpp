@@ -18,21 +18,12 @@
 #include "mps/solver.hpp"
 #include "physics/lattice.hpp"
 #include "physics/pair_terms.hpp"
+#include "support/all_pairs.hpp"
 
 namespace mps {
 namespace {
 
-// Every pair, every particle the term applies to: the term's own sum, without buckets.
-template <class Term>
-void all_pairs(const Term& term, int n) {
-  for (int i = 0; i < n; ++i) {
-    if (!term.applies(i)) continue;
-    const auto self = term.self(i);
-    typename Term::Acc acc{};
-    for (int j = 0; j < n; ++j) term.add(acc, self, term.other(j));
-    term.finish(i, self, acc);
-  }
-}
+using testing::all_pairs;
 
 // Fluid particles with a pressure field, and the arrays the gradient terms read.
 struct Particles {
