@@ -147,7 +147,10 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
   const double threshold = 0.97 * testing::oracle_constants(prm).n0_density;
   for (std::size_t id = 0; id < n.size(); ++id)
     if (std::abs(n_pass[id] - threshold) < 1e-5 * threshold) shift[id] = {NAN, NAN, NAN};
-  compare("particle shift", shift, at, accel);
+  // At the free surface the shift loses its normal part, dr - (dr . m / m^2) m, which
+  // cancels to near zero where dr is nearly normal: its rounding scales with dr, not with
+  // the result. Judged, as the GPU test does, against the largest shift a step may make.
+  compare("particle shift", shift, at, accel, prm.shifting_limit * prm.l0);
   const testing::OracleConstants k0 = testing::oracle_constants(prm);
   std::vector<double> pressure(n.size());
   for (std::size_t i = 0; i < n.size(); ++i)
