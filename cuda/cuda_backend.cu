@@ -1,5 +1,6 @@
 #include "cuda_backend.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -328,6 +329,42 @@ const ParticleSet& CudaBackend::host_particles() {
   arrays_[current_].download(host_, stream_);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
   return host_;
+}
+
+const std::vector<std::int64_t>& CudaBackend::local_ids() {
+  ids_.resize(host_.size());
+  arrays_[current_].id.download(ids_.data(), ids_.size(), stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  return ids_;
+}
+
+void CudaBackend::set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) {
+  sent_slots_d_.resize(sent.size());
+  received_slots_d_.resize(received.size());
+  sent_slots_d_.upload(sent.data(), sent.size(), stream_);
+  received_slots_d_.upload(received.data(), received.size(), stream_);
+  const std::size_t widest = std::size_t(halo_width(HaloFields::kMotion));
+  halo_values_d_.resize(widest * std::max(sent.size(), received.size()));
+}
+
+// The packed values come back through pageable memory: a halo is a few percent of the
+// particles, and the copy returns once they are on the host.
+void CudaBackend::read_halo(HaloFields fields, std::vector<real>& out) {
+  const int count = int(sent_slots_d_.size());
+  out.resize(std::size_t(count) * halo_width(fields));
+  launch_pack_halo(device_view(), fields, sent_slots_d_.get(), count, halo_values_d_.get(),
+                   stream_);
+  if (!out.empty()) halo_values_d_.download(out.data(), out.size(), stream_);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
+void CudaBackend::write_halo(HaloFields fields, const std::vector<real>& in) {
+  const int count = int(received_slots_d_.size());
+  if (in.size() != std::size_t(count) * halo_width(fields))
+    throw std::logic_error("write_halo: the values do not match the received slots");
+  if (!in.empty()) halo_values_d_.upload(in.data(), in.size(), stream_);
+  launch_unpack_halo(device_view(), fields, received_slots_d_.get(), count, halo_values_d_.get(),
+                     stream_);
 }
 
 const std::vector<Vec3>& CudaBackend::host_accel() {

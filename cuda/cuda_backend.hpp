@@ -57,6 +57,12 @@ class CudaBackend final : public StepBackend {
   void pull_host() override { host_particles(); }
   void push_host(bool resized) override;
 
+  bool rebuild_due() const override { return search_.due(cfg_); }
+  const std::vector<std::int64_t>& local_ids() override;
+  void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override;
+  void read_halo(HaloFields fields, std::vector<real>& out) override;
+  void write_halo(HaloFields fields, const std::vector<real>& in) override;
+
   // For benchmarks: the stream every stage runs on, the engine in use, the list for
   // the current order, and the sorts (with list builds) since construction.
   cudaStream_t stream() const { return stream_; }
@@ -95,6 +101,10 @@ class CudaBackend final : public StepBackend {
   DeviceBuffer<real> min_pressure_d_;
   DeviceBuffer<double> dt_d_;
   DeviceBuffer<unsigned int> reductions_d_;
+  // A decomposed run's halo: ids in the device order, the slots, the packed values.
+  std::vector<std::int64_t> ids_;
+  DeviceBuffer<int> sent_slots_d_, received_slots_d_;
+  DeviceBuffer<real> halo_values_d_;
   StepReductions reductions() { return {reductions_d_.get(), d_reductions_out_}; }
   NeighbourSearch search_;
   // Pinned host dt, copied to the device by the step's first node.

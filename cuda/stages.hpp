@@ -6,6 +6,7 @@
 #include "mps/params.hpp"
 #include "neighbour/bucket_grid.hpp"
 #include "neighbour_engines.cuh"
+#include "physics/halo_values.hpp"
 #include "physics/pair_terms.hpp"
 #include "physics/rigid_motion.hpp"
 #include "step_reductions.cuh"
@@ -33,6 +34,13 @@ void launch_particle_shift(const StageArgs& a);
 // Options: extrapolated wall pressures after the density; smoothed output pressure.
 void launch_wall_pressure(const StageArgs& a);
 void launch_smoothed_pressure(const StageArgs& a);
+
+// A decomposed run's halo: the values at `slots` packed into `out` (count x width) or
+// unpacked from `in` (physics/halo_values.hpp).
+void launch_pack_halo(const ParticleView& p, HaloFields f, const int* slots, int count, real* out,
+                      cudaStream_t stream);
+void launch_unpack_halo(const ParticleView& p, HaloFields f, const int* slots, int count,
+                        const real* in, cudaStream_t stream);
 
 // Moving solids' wall and dummy particles to their pose after the step (before the sort).
 void launch_move_solids(const ParticleView& p, const RigidSteps& steps, cudaStream_t stream);

@@ -10,7 +10,12 @@
 # and carry build-port/{mpsflow,tests/mps_tests_gpu,profiling/mpsflow-bench} (56 MB).
 # The test binary reads the cases from its compiled-in source path (SOURCE_DIR, the
 # build machine's tree): linked to this tree when absent.
-#   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES)
+# With MPI=1 (a build with MPS_ENABLE_MPI=ON, tests/mpi/mps_tests_mpi carried too): the
+# GPU rank-equivalence tests under mpirun, and 300 steps of dambreak.toml on 1 rank and
+# on 2 and 4 ranks sharing the GPU, the halo through the whole host state ("state", the
+# earlier path) and slot by slot ("slots").
+#   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
+#          MPI, SKIP: space-separated parts to leave out: tests tts profile bench sanitize)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=${B:-build-port}
@@ -27,18 +32,55 @@ if ! "$B/mpsflow" 2>&1 | grep -q usage; then
   echo "the prebuilt mpsflow does not run here:"; "$B/mpsflow" 2>&1 | head -3
   ldd "$B/mpsflow" | grep "not found"; exit 3
 fi
-timeout 90 "$B/tests/mps_tests_gpu" --gtest_brief=1 > "$OUT/gtest_gpu.txt" 2>&1
-echo "GPU tests rc=$?"; grep -E "PASSED|FAILED|SKIPPED" "$OUT/gtest_gpu.txt" | head -20; el tests
+skip() { [[ " ${SKIP:-} " == *" $1 "* ]]; }
+if [ "${MPI:-0}" = 1 ]; then
+  mpi=(mpirun --oversubscribe --allow-run-as-root)
+  timeout 150 "${mpi[@]}" -np 2 "$B/tests/mpi/mps_tests_mpi" --gtest_filter='*OnOneSharedGpu*' \
+    > "$OUT/gtest_mpi_gpu.txt" 2>&1
+  echo "MPI GPU tests rc=$?"; grep -E "OK \]|FAILED|SKIPPED|step|after" "$OUT/gtest_mpi_gpu.txt" | head -40
+  el mpi_tests
+  for r in 1 2 4; do
+    for h in slots state; do
+      [ $r = 1 ] && [ $h = state ] && continue
+      s0=$EPOCHREALTIME
+      timeout 60 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$B/mpsflow" run cases/dambreak.toml \
+        --backend cuda --steps 300 --out /tmp/mpi_${r}_$h --overwrite --quiet \
+        $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$h\"" ) > "$OUT/mpi_${r}_$h.txt" 2>&1
+      rc=$?; e0=$EPOCHREALTIME
+      cp /tmp/mpi_${r}_$h/run.log "$OUT/mpi_${r}_$h.log" 2>/dev/null
+      printf 'ranks %d halo %-5s rc %d wall %.3f s | %s | %s | %s\n' $r $h $rc \
+        "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
+        "$(grep -E '^halo ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
+        "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" | tee -a "$OUT/mpi_runs.txt"
+    done
+  done
+  el mpi_runs
+fi
+if ! skip tests; then
+  timeout 90 "$B/tests/mps_tests_gpu" --gtest_brief=1 > "$OUT/gtest_gpu.txt" 2>&1
+  echo "GPU tests rc=$?"; grep -E "PASSED|FAILED|SKIPPED" "$OUT/gtest_gpu.txt" | head -20; el tests
+fi
+if ! skip tts; then
 mkdir -p "$OUT/tts"
 ENGINES="${ENGINES:-list list-fusedmin list-staged}" CASES=output LOGS="$OUT/tts" BUILDS="$B" \
   timeout 45 profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
-timeout 15 "$B/mpsflow" run cases/dambreak.toml --backend cuda --profile-stages --out /tmp/prof \
-  --overwrite --quiet
-tail -n 14 /tmp/prof/run.log > "$OUT/profile_stages.txt"; cat "$OUT/profile_stages.txt"; el profile
+fi
+if ! skip profile; then
+for engine in ${PROFILE_ENGINES:-list list-staged}; do
+  timeout 15 "$B/mpsflow" run cases/dambreak.toml --backend cuda --engine "$engine" --profile-stages \
+    --out /tmp/prof --overwrite --quiet
+  { echo "engine $engine:"; grep -E '^(step|rebuilds|wall) ' /tmp/prof/run.log; tail -n 12 /tmp/prof/run.log; } \
+    >> "$OUT/profile_stages.txt"
+done
+cat "$OUT/profile_stages.txt"; el profile
+fi
+if ! skip bench; then
 timeout 25 "$B/profiling/mpsflow-bench" cases/dambreak.toml --rebuild-only --steps 8000 \
   --rebuild-reps 5 --markdown "$OUT/rebuild.md" > "$OUT/rebuild.txt" 2>&1
 cat "$OUT/rebuild.md"; el bench
+fi
+if ! skip sanitize; then
 for tool in memcheck racecheck; do
   timeout 30 compute-sanitizer --tool $tool --error-exitcode 9 "$B/mpsflow" run cases/dambreak_2d.toml \
     --backend cuda --engine list-staged --steps 10 --out /tmp/san --overwrite --quiet \
@@ -46,6 +88,7 @@ for tool in memcheck racecheck; do
   echo "$tool rc=$?"; tail -n 2 "$OUT/san_$tool.txt"
 done
 el sanitizers
+fi
 if [ "${VT:-0}" -gt 0 ]; then
   timeout "$VT" env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
     --only surge_front wall_pressure_2d surge_front_2d_reference --mpsflow "$B/mpsflow" \

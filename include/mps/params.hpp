@@ -54,6 +54,13 @@ enum class DecompositionKind {
   kSlabs,      // slabs of bucket columns along x
 };
 
+// What a halo exchange moves through the host ([parallel] halo, src/mpi).
+enum class HaloPath {
+  kSlots,  // only the values of the halo's slots; the halo is rebuilt when the sort is due
+  kState,  // the whole local state at every exchange, the halo rebuilt every step (the
+           // earlier path, kept to compare against)
+};
+
 using Vec3d = std::array<double, 3>;
 
 // Prescribed rigid motion of one solid ([[motion]], cases/README.md "Moving solids"):
@@ -161,6 +168,8 @@ struct RunParams {
   std::vector<ProbeSpec> probes;
   DecompositionKind decomposition = DecompositionKind::kBisection;
   bool decomposition_given = false;  // the case (or --set) names it
+  HaloPath halo = HaloPath::kSlots;
+  bool halo_given = false;
 };
 
 inline const char* to_string(Scheme s) {
@@ -180,6 +189,9 @@ inline const char* to_string(Shifting s) {
 }
 inline const char* to_string(DecompositionKind d) {
   return d == DecompositionKind::kBisection ? "bisection" : "slabs";
+}
+inline const char* to_string(HaloPath h) {
+  return h == HaloPath::kSlots ? "slots" : "state";
 }
 inline const char* to_string(WallPressure w) {
   return w == WallPressure::kNumberDensity ? "density" : "extrapolated";

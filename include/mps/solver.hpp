@@ -39,10 +39,11 @@ using BackendFactory = std::unique_ptr<StepBackend> (*)(const StepContext& conte
                                                         const SolverOptions& options);
 
 // Points inside a step where a domain decomposition exchanges data (src/mpi). A hook
-// reads and writes the particle arrays on the host: pull_host() first, push_host() after.
+// reads and writes the particle arrays on the host (pull_host() first, push_host()
+// after) or only the halo's values through the backend (src/mpi/halo_exchange.hpp).
 struct StepHooks {
   enum Point {
-    kStepBegin,       // before the sort: migrate particles, rebuild the halo copies
+    kStepBegin,       // before the sort: migrate and rebuild the halo, or refresh it
     kAfterPredict,    // halo positions and velocities before collision / density
     kAfterCollision,  // halo positions and velocities before density (physics.collision)
     kAfterDensity,    // halo pressures (and number densities) before the gradient
@@ -131,7 +132,7 @@ class Solver {
   std::string backend_name() const;
   // Changes threads, schedule and engine between steps (benchmarks compare variants).
   void set_options(const SolverOptions& options);
-  // The backend, for its own tests and benchmarks.
+  // The backend, for its own tests and benchmarks and the decomposition's halo.
   StepBackend& backend() { return *backend_; }
 
  private:

@@ -713,13 +713,20 @@ std::string prepare_output(const RunOptions& opt, const fs::path& out) {
   return "";
 }
 
-// parts: Partition::describe. A decomposition named for one rank is said to be unused.
+// parts: Partition::describe. A [parallel] key named for one rank is said to be unused.
 std::string ranks_text(const World& w, const RunParams& run, const std::string& parts) {
-  if (w.size() == 1)
-    return run.decomposition_given
-               ? std::string("ranks     1: parallel.decomposition = \"") +
-                     to_string(run.decomposition) + "\" has no effect on one rank\n"
-               : "";
+  if (w.size() == 1) {
+    std::string unused;
+    if (run.decomposition_given)
+      unused.append("ranks     1: parallel.decomposition = \"")
+          .append(to_string(run.decomposition))
+          .append("\" has no effect on one rank\n");
+    if (run.halo_given)
+      unused.append("ranks     1: parallel.halo = \"")
+          .append(to_string(run.halo))
+          .append("\" has no effect on one rank\n");
+    return unused;
+  }
   return "ranks     " + std::to_string(w.size()) + " x " + std::to_string(omp_threads()) +
          " threads\nparts     " + parts + "\n";
 }
@@ -750,7 +757,7 @@ int run_case(const RunOptions& opt, World& w) {
       in.restart ? SolverStart{in.state.time, in.state.step, restart_dt(c.physics, in.state.dt)}
                  : SolverStart{};
   if (!agree(w, attempt([&] {
-               part = w.partition(c.physics, c.run.decomposition, in.particles);
+               part = w.partition(c.physics, c.run, in.particles);
                solver = make_solver(backend, c.physics, part->local_particles(in.particles),
                                     opt.solver, start);
              })))

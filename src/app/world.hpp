@@ -44,8 +44,9 @@ class World {
   // Collective element-wise maxima and sums over the ranks.
   virtual void max(std::vector<double>& values) { (void)values; }
   virtual long sum(long value) { return value; }
-  // kind: how several ranks share the bucket grid (one rank has no use for it).
-  virtual std::unique_ptr<Partition> partition(const PhysicsParams& physics, DecompositionKind kind,
+  // run: how several ranks share the bucket grid and exchange their halo (one rank has
+  // no use for it).
+  virtual std::unique_ptr<Partition> partition(const PhysicsParams& physics, const RunParams& run,
                                                const ParticleSet& all);
 };
 
@@ -63,7 +64,7 @@ class WholePartition final : public Partition {
   double exchange_seconds() const override { return 0; }
 };
 
-inline std::unique_ptr<Partition> World::partition(const PhysicsParams&, DecompositionKind,
+inline std::unique_ptr<Partition> World::partition(const PhysicsParams&, const RunParams&,
                                                    const ParticleSet&) {
   return std::make_unique<WholePartition>();
 }

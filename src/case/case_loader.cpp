@@ -67,7 +67,7 @@ const std::vector<SectionSchema>& schema() {
       {"tank", {"interior", "wall_layers", "dummy_layers", "piston"}},
       {"fluid", {"origin", "size", "velocity"}},
       {"domain", {"min", "max"}},
-      {"parallel", {"decomposition"}},
+      {"parallel", {"decomposition", "halo"}},
   };
   return sections;
 }
@@ -340,6 +340,10 @@ void read_parallel(const CaseReader& r, RunParams& run) {
   run.decomposition = read_choice(
       r, key, DecompositionKind::kBisection,
       {{"bisection", DecompositionKind::kBisection}, {"slabs", DecompositionKind::kSlabs}});
+  const Key halo{"parallel", "halo"};
+  run.halo_given = r.find(halo) != nullptr;
+  run.halo = read_choice(r, halo, HaloPath::kSlots,
+                         {{"slots", HaloPath::kSlots}, {"state", HaloPath::kState}});
 }
 
 int read_dim(const CaseReader& r) {

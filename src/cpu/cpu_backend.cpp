@@ -172,6 +172,24 @@ class CpuBackend final : public StepBackend {
     if (resized) resize_scratch();
   }
 
+  // The CPU sorts every step, so its halo is rebuilt every step.
+  bool rebuild_due() const override {
+    return true;
+  }
+  const std::vector<std::int64_t>& local_ids() override {
+    return particles_.id;
+  }
+  void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override {
+    sent_slots_ = sent;
+    received_slots_ = received;
+  }
+  void read_halo(HaloFields fields, std::vector<real>& out) override {
+    pack_halo_slots(fields, view(), sent_slots_, out);
+  }
+  void write_halo(HaloFields fields, const std::vector<real>& in) override {
+    unpack_halo_slots(fields, view(), received_slots_, in);
+  }
+
  private:
   // After the density pass: wall and dummy pressures from the fluid's (wall_pressure.hpp).
   void extrapolate_wall_pressure() {
@@ -208,7 +226,8 @@ class CpuBackend final : public StepBackend {
   std::vector<Vec3> accel_;
   std::vector<real> min_pressure_;
   std::vector<int> sort_keys_, order_;
-  CandidateSoa soa_;           // scratch of the SIMD density pass
+  std::vector<int> sent_slots_, received_slots_;  // a decomposed run's halo
+  CandidateSoa soa_;                              // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
   long active_ = 0, sorts_ = 0;
   double stage_t0_ = 0;

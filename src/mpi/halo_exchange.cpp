@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "physics/pair_terms.hpp"
+#include "solver/step_backend.hpp"
 
 namespace mps {
 namespace {
@@ -21,19 +22,22 @@ std::size_t record_count(const Records& r) {
   return r.size() / kParticleRecordBytes;
 }
 
-// What a refresh carries.
-struct Motion {
-  Vec3 pos, vel;
-};
-struct Pressure {
-  real pressure, number_density;
-};
-
 // How many buckets c lies outside b along the axis where it lies furthest (0 inside).
 int distance(const BucketBox& b, const BucketCell& c) {
   int d = 0;
   for (int a = 0; a < 3; ++a) d = std::max({d, b.lo[a] - c[a], c[a] - (b.hi[a] - 1)});
   return d;
+}
+
+ParticleView host_view(ParticleSet& p) {
+  ParticleView v;
+  v.pos = p.position.data();
+  v.vel = p.velocity.data();
+  v.pressure = p.pressure.data();
+  v.number_density = p.number_density.data();
+  v.type = p.type.data();
+  v.n = static_cast<int>(p.size());
+  return v;
 }
 
 class Timer {
@@ -56,8 +60,8 @@ int bytes(const std::vector<T>& v) {
 }  // namespace
 
 HaloExchange::HaloExchange(MPI_Comm comm, const Decomposition& d, const GridGeometry& g,
-                           std::int64_t id_count)
-    : d_(d), g_(g), is_halo_(id_count, 0), slot_(id_count, -1) {
+                           std::int64_t id_count, HaloPath path)
+    : d_(d), g_(g), is_halo_(id_count, 0), slot_(id_count, -1), path_(path) {
   MPI_Comm_dup(comm, &comm_);  // keeps the hooks' messages apart from the caller's
   MPI_Comm_rank(comm_, &rank_);
   set_decomposition(d);
@@ -106,39 +110,38 @@ HaloExchange::PerPeer<T> HaloExchange::swap(const PerPeer<T>& send) const {
 
 void HaloExchange::at(Point point, Solver& solver) {
   Timer timer(seconds_);
-  solver.pull_host();
-  ParticleSet& p = solver.local_particles();
   switch (point) {
     case kStepBegin:
-      drop_halo(p);
-      migrate(p, false);
-      build_halo(p);
-      solver.push_host(true);
+      if (halo_due(solver))
+        rebuild(solver);
+      else
+        refresh(solver, HaloFields::kMotion);  // the corrector moved the owners
       return;
     case kAfterPredict:
     case kAfterCollision:
-      refresh<Motion>(
-          solver,
-          [&](int i) {
-            return Motion{p.position[i], p.velocity[i]};
-          },
-          [&](int i, const Motion& m) {
-            p.position[i] = m.pos;
-            p.velocity[i] = m.vel;
-          });
+      refresh(solver, HaloFields::kMotion);
       return;
     case kAfterDensity:
-      refresh<Pressure>(
-          solver,
-          [&](int i) {
-            return Pressure{p.pressure[i], p.number_density[i]};
-          },
-          [&](int i, const Pressure& q) {
-            p.pressure[i] = q.pressure;
-            p.number_density[i] = q.number_density;
-          });
+      refresh(solver, HaloFields::kPressure);
       return;
   }
+}
+
+// Every rank rebuilds together, when any rank's sort is due: a peer's lists hold this
+// rank's particles.
+bool HaloExchange::halo_due(Solver& solver) {
+  int due = path_ == HaloPath::kState || !built_ || solver.backend().rebuild_due();
+  MPI_Allreduce(MPI_IN_PLACE, &due, 1, MPI_INT, MPI_LOR, comm_);
+  return due != 0;
+}
+
+void HaloExchange::rebuild(Solver& solver) {
+  solver.pull_host();
+  ParticleSet& p = solver.local_particles();
+  drop_halo(p);
+  migrate(p, false);
+  build_halo(p);
+  solver.push_host(true);
 }
 
 double HaloExchange::global_max(double local) {
@@ -156,6 +159,7 @@ void HaloExchange::drop_halo(ParticleSet& p) {
     for (std::int64_t id : ids) is_halo_[id] = 0;
     ids.clear();
   }
+  built_ = false;
   stale_ = true;
 }
 
@@ -225,37 +229,67 @@ void HaloExchange::build_halo(ParticleSet& p) {
       is_halo_[p.id.back()] = 1;
       halo_ids_[k].push_back(p.id.back());
     }
+  built_ = true;
   stale_ = true;
 }
 
-// Local indices of the sent particles and the halo copies, after the sort by bucket.
-void HaloExchange::resolve_slots(const ParticleSet& p) {
-  if (!stale_) return;
-  for (std::size_t i = 0; i < p.size(); ++i) slot_[p.id[i]] = static_cast<int>(i);
-  for (std::size_t k = 0; k < peers_.size(); ++k) {
-    sent_slots_[k].clear();
-    halo_slots_[k].clear();
-    for (std::int64_t id : sent_ids_[k]) sent_slots_[k].push_back(slot_[id]);
-    for (std::int64_t id : halo_ids_[k]) halo_slots_[k].push_back(slot_[id]);
-  }
+// Local indices of the sent particles and the halo copies in the current order, after
+// a new halo or a sort; the slots path hands them to the backend.
+void HaloExchange::resolve_slots(Solver& solver) {
+  StepBackend& backend = solver.backend();
+  if (!stale_ && slots_sorts_ == solver.rebuild_count()) return;
+  const std::vector<std::int64_t>& ids =
+      path_ == HaloPath::kState ? solver.local_particles().id : backend.local_ids();
+  for (std::size_t i = 0; i < ids.size(); ++i) slot_[ids[i]] = static_cast<int>(i);
+  const auto flatten = [&](const PerPeer<std::int64_t>& by_peer, std::vector<int>& slots,
+                           std::vector<int>& offset) {
+    slots.clear();
+    offset.assign(1, 0);
+    for (const std::vector<std::int64_t>& peer : by_peer) {
+      for (std::int64_t id : peer) slots.push_back(slot_[id]);
+      offset.push_back(int(slots.size()));
+    }
+  };
+  flatten(sent_ids_, sent_slots_, sent_offset_);
+  flatten(halo_ids_, halo_slots_, halo_offset_);
+  if (path_ == HaloPath::kSlots) backend.set_halo_slots(sent_slots_, halo_slots_);
   stale_ = false;
+  slots_sorts_ = solver.rebuild_count();
 }
 
-// Sends the current values of the particles that went out as halo copies at the step's
-// begin, in the same order, and writes the values received into the copies here.
-template <class T, class Get, class Set>
-void HaloExchange::refresh(Solver& solver, Get get, Set set) {
-  resolve_slots(solver.local_particles());
-  PerPeer<T> out(peers_.size()), in(peers_.size());
-  for (std::size_t k = 0; k < peers_.size(); ++k) {
-    out[k].reserve(sent_slots_[k].size());
-    for (int i : sent_slots_[k]) out[k].push_back(get(i));
-    in[k].resize(halo_slots_[k].size());
+// Sends the current values of the particles that went out as halo copies when the halo
+// was built, in the same order, and writes the values received into the copies here.
+void HaloExchange::refresh(Solver& solver, HaloFields fields) {
+  if (path_ == HaloPath::kState) {
+    solver.pull_host();
+    resolve_slots(solver);
+    const ParticleView v = host_view(solver.local_particles());
+    pack_halo_slots(fields, v, sent_slots_, sent_values_);
+    swap_values(halo_width(fields));
+    unpack_halo_slots(fields, v, halo_slots_, halo_values_);
+    solver.push_host(false);
+    return;
   }
-  swap_known(out, in);
-  for (std::size_t k = 0; k < peers_.size(); ++k)
-    for (std::size_t m = 0; m < in[k].size(); ++m) set(halo_slots_[k][m], in[k][m]);
-  solver.push_host(false);
+  resolve_slots(solver);
+  solver.backend().read_halo(fields, sent_values_);
+  swap_values(halo_width(fields));
+  solver.backend().write_halo(fields, halo_values_);
+}
+
+// sent_values_ to the peers, halo_values_ from them: `width` reals a slot.
+void HaloExchange::swap_values(int width) {
+  const std::size_t n = peers_.size();
+  halo_values_.resize(std::size_t(halo_offset_.back()) * width);
+  std::vector<MPI_Request> req(2 * n);
+  const int b = int(sizeof(real)) * width;
+  for (std::size_t k = 0; k < n; ++k) {
+    MPI_Irecv(halo_values_.data() + std::size_t(halo_offset_[k]) * width,
+              (halo_offset_[k + 1] - halo_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_, &req[k]);
+    MPI_Isend(sent_values_.data() + std::size_t(sent_offset_[k]) * width,
+              (sent_offset_[k + 1] - sent_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_,
+              &req[n + k]);
+  }
+  MPI_Waitall(int(req.size()), req.data(), MPI_STATUSES_IGNORE);
 }
 
 std::vector<long> HaloExchange::rebalance(Solver& solver) {

@@ -3,6 +3,13 @@
 // bucket: two for slabs, up to 26 for a 3D bisection), its refresh before each neighbour
 // stage, and the global reductions. Only non-blocking point-to-point with the peers per
 // step: one message per peer and field.
+//
+// The migration and the halo's rebuild go with the sort by bucket: every step on the
+// CPU, and on the GPU when its list's rebuild check says so on any rank. In between, a
+// bucket is the largest radius plus a skin that no two particles can have closed since
+// the sort, so the halo still holds every particle within reach of this rank's, and
+// the steps refresh only the halo's values, packed where the state lives
+// (HaloPath::kSlots). HaloPath::kState takes the whole state through the host instead.
 #pragma once
 
 #include <mpi.h>
@@ -12,13 +19,15 @@
 
 #include "mpi/decomposition.hpp"
 #include "mps/solver.hpp"
+#include "physics/halo_values.hpp"
 
 namespace mps {
 
 class HaloExchange : public StepHooks {
  public:
   // id_count: one more than the largest particle id of the whole run (ids index arrays).
-  HaloExchange(MPI_Comm comm, const Decomposition& d, const GridGeometry& g, std::int64_t id_count);
+  HaloExchange(MPI_Comm comm, const Decomposition& d, const GridGeometry& g, std::int64_t id_count,
+               HaloPath path = HaloPath::kSlots);
   ~HaloExchange() override;
   HaloExchange(const HaloExchange&) = delete;
   HaloExchange& operator=(const HaloExchange&) = delete;
@@ -37,6 +46,7 @@ class HaloExchange : public StepHooks {
   ParticleSet owned(Solver& solver);
 
   const Decomposition& decomposition() const { return d_; }
+  HaloPath path() const { return path_; }
   const std::vector<int>& peers() const { return peers_; }
   // Wall-clock seconds spent in the hooks and reductions since construction.
   double seconds() const { return seconds_; }
@@ -50,9 +60,11 @@ class HaloExchange : public StepHooks {
   void drop_halo(ParticleSet& p);
   long migrate(ParticleSet& p, bool count);
   void build_halo(ParticleSet& p);
-  void resolve_slots(const ParticleSet& p);
-  template <class T, class Get, class Set>
-  void refresh(Solver& solver, Get get, Set set);
+  void rebuild(Solver& solver);
+  bool halo_due(Solver& solver);
+  void resolve_slots(Solver& solver);
+  void refresh(Solver& solver, HaloFields fields);
+  void swap_values(int width);
   template <class T>
   void swap_known(const PerPeer<T>& send, PerPeer<T>& recv) const;
   template <class T>
@@ -67,8 +79,13 @@ class HaloExchange : public StepHooks {
   std::vector<std::uint8_t> is_halo_;  // by id
   std::vector<int> slot_;              // by id: local index after the latest sort
   PerPeer<std::int64_t> sent_ids_, halo_ids_;
-  PerPeer<int> sent_slots_, halo_slots_;
-  bool stale_ = true;  // slots predate the latest sort
+  // Local slots after the latest sort, all peers' in one list (peer k's from offset[k]).
+  std::vector<int> sent_slots_, halo_slots_, sent_offset_, halo_offset_;
+  std::vector<real> sent_values_, halo_values_;
+  HaloPath path_;
+  bool built_ = false;     // a halo is in place
+  bool stale_ = true;      // the slots predate the halo or the latest sort
+  long slots_sorts_ = -1;  // the solver's rebuild count the slots were resolved at
   double seconds_ = 0;
 };
 

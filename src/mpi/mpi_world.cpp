@@ -16,9 +16,12 @@ namespace {
 // the peer boxes, re-balanced every kRebalanceEvery steps.
 class BoxPartition final : public Partition {
  public:
-  BoxPartition(MPI_Comm comm, const PhysicsParams& physics, DecompositionKind kind,
+  BoxPartition(MPI_Comm comm, const PhysicsParams& physics, const RunParams& run,
                const ParticleSet& all)
-      : comm_(comm), grid_(physics), d_(decompose(kind, grid_, all, ranks(comm))) {
+      : comm_(comm),
+        grid_(physics),
+        d_(decompose(run.decomposition, grid_, all, ranks(comm))),
+        halo_(run.halo) {
     std::int64_t ids = 0;
     for (std::int64_t id : all.id) ids = std::max(ids, id + 1);
     id_count_ = ids;
@@ -27,7 +30,7 @@ class BoxPartition final : public Partition {
     MPI_Comm_rank(comm_, &rank_);
     return slab_particles(all, d_, grid_.geometry(), rank_);
   }
-  void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s); }
+  void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s, halo_); }
   std::string between_steps(Solver& s) override {
     if (s.step_count() == 0 || s.step_count() % kRebalanceEvery != 0) return "";
     const Decomposition before = exchange_->decomposition();
@@ -37,7 +40,7 @@ class BoxPartition final : public Partition {
            exchange_->decomposition().describe(work);
   }
   const ParticleSet& gather_output(Solver& s) override {
-    exchange_->at(StepHooks::kStepBegin, s);  // a fresh halo: full neighbourhoods
+    exchange_->at(StepHooks::kStepBegin, s);  // current halo positions: full neighbourhoods
     s.update_output_fields();
     gathered_ = gather_particles(comm_, exchange_->owned(s));
     return gathered_;
@@ -45,7 +48,8 @@ class BoxPartition final : public Partition {
   std::string describe(Solver& s) override {
     return std::string(to_string(exchange_->decomposition().kind())) + ", " +
            exchange_->decomposition().describe(exchange_->work_per_rank(s)) +
-           " (rebalanced every " + std::to_string(kRebalanceEvery) + " steps)";
+           " (rebalanced every " + std::to_string(kRebalanceEvery) + " steps; halo " +
+           to_string(halo_) + ")";
   }
   double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
 
@@ -58,6 +62,7 @@ class BoxPartition final : public Partition {
   MPI_Comm comm_;
   BucketGrid grid_;
   Decomposition d_;
+  HaloPath halo_;
   int rank_ = 0;
   std::int64_t id_count_ = 0;
   std::unique_ptr<HaloExchange> exchange_;
@@ -86,9 +91,9 @@ long MpiWorld::sum(long value) {
   return value;
 }
 
-std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics, DecompositionKind kind,
+std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics, const RunParams& run,
                                                const ParticleSet& all) {
-  if (size_ == 1) return World::partition(physics, kind, all);
+  if (size_ == 1) return World::partition(physics, run, all);
   // The extrapolated wall pressure reads fluid pressures beyond a halo wall particle's
   // reach; it would need its own exchange after the density stage.
   if (physics.wall_pressure != WallPressure::kNumberDensity)
@@ -103,7 +108,7 @@ std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics, Dec
   if (physics.shifting != Shifting::kNone)
     throw std::runtime_error(std::string("physics.shifting = \"") + to_string(physics.shifting) +
                              "\" runs on one rank only (not implemented over several ranks yet)");
-  return std::make_unique<BoxPartition>(comm_, physics, kind, all);
+  return std::make_unique<BoxPartition>(comm_, physics, run, all);
 }
 
 }  // namespace mps

@@ -23,7 +23,7 @@ class MpiWorld final : public World {
   int first_failing(bool failed) override;
   void max(std::vector<double>& values) override;
   long sum(long value) override;
-  std::unique_ptr<Partition> partition(const PhysicsParams& physics, DecompositionKind kind,
+  std::unique_ptr<Partition> partition(const PhysicsParams& physics, const RunParams& run,
                                        const ParticleSet& all) override;
 
  private:

@@ -29,8 +29,8 @@ std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, 
 }
 
 std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, std::int64_t id_count,
-                                              const Decomposition& d, Solver& s) {
-  auto exchange = std::make_unique<HaloExchange>(comm, d, s.grid().geometry(), id_count);
+                                              const Decomposition& d, Solver& s, HaloPath path) {
+  auto exchange = std::make_unique<HaloExchange>(comm, d, s.grid().geometry(), id_count, path);
   double dt = s.dt();
   MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MIN, comm);
   s.set_dt(dt);
@@ -39,8 +39,8 @@ std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, std::int64_t id_cou
 }
 
 std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
-                                              Solver& s) {
-  return attach_exchange(comm, std::int64_t(c.particles.size()), d, s);
+                                              Solver& s, HaloPath path) {
+  return attach_exchange(comm, std::int64_t(c.particles.size()), d, s, path);
 }
 
 }  // namespace mps

@@ -29,8 +29,9 @@ std::unique_ptr<Solver> make_rank_solver(const Case& c, const Decomposition& d, 
 // id_count: one more than the largest particle id. The first dt is made the smallest
 // over the ranks, each having seen only its own particles, so that all step alike.
 std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, std::int64_t id_count,
-                                              const Decomposition& d, Solver& s);
+                                              const Decomposition& d, Solver& s,
+                                              HaloPath path = HaloPath::kSlots);
 std::unique_ptr<HaloExchange> attach_exchange(MPI_Comm comm, const Case& c, const Decomposition& d,
-                                              Solver& s);
+                                              Solver& s, HaloPath path = HaloPath::kSlots);
 
 }  // namespace mps

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mps/solver.hpp"
+#include "physics/halo_values.hpp"
 #include "physics/rigid_motion.hpp"
 
 namespace mps {
@@ -77,6 +78,17 @@ class StepBackend {
   virtual ParticleSet& local_particles() = 0;
   virtual void pull_host() = 0;
   virtual void push_host(bool resized) = 0;
+
+  // A decomposed run's halo without the whole state on the host (src/mpi): whether the
+  // next sort_by_bucket() re-orders (the halo is rebuilt with it), the particle ids in
+  // the current order, the slots whose values go to the peers (`sent`) and those the
+  // peers' values go into (`received`), kept until set anew, and those values packed per
+  // slot (physics/halo_values.hpp).
+  virtual bool rebuild_due() const = 0;
+  virtual const std::vector<std::int64_t>& local_ids() = 0;
+  virtual void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) = 0;
+  virtual void read_halo(HaloFields fields, std::vector<real>& out) = 0;
+  virtual void write_halo(HaloFields fields, const std::vector<real>& in) = 0;
 };
 
 // The CPU (OpenMP) backend, src/cpu/cpu_backend.cpp.

@@ -19,6 +19,10 @@
 // corner copies left out (tried once by hand) the 4 ranks were off by 0.24 l0 at step
 // 500, a thousand times the spread, and failed there, while by step 2500 the chaos hides
 // such an error.
+//
+// On one GPU shared by the ranks the same comparison runs on the CUDA backend (its
+// references too), whose list engine keeps its order between sorts: the halo is then
+// rebuilt only when a sort is due and refreshed slot by slot in between.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -28,6 +32,7 @@
 #include <random>
 
 #include "mpi_support.hpp"
+#include "mps/cuda_backend.hpp"
 #include "physics/pair_terms.hpp"
 
 namespace mps::test {
@@ -64,20 +69,22 @@ Spread spread(const ParticleSet& got, const ParticleSet& want) {
   return s;
 }
 
-std::unique_ptr<Solver> one_rank_in_order(const Case& c, const std::vector<std::size_t>& order) {
+std::unique_ptr<Solver> one_rank_in_order(const Case& c, const std::vector<std::size_t>& order,
+                                          Backend backend) {
   Case r = c;
   r.particles.reorder(order);
-  return std::make_unique<Solver>(r, one_thread());
+  return make_solver(backend, r, one_thread());
 }
 
-void expect_equivalent(const char* scheme) {
+void expect_equivalent(const char* scheme, Backend backend = Backend::kCpu,
+                       HaloPath path = HaloPath::kSlots) {
   const Case c = shrunk_dambreak(scheme);
   const double l0 = c.physics.l0;
   const Decomposition d = decompose(DecompositionKind::kBisection, c, world_size());
-  std::unique_ptr<Solver> s = make_rank_solver(c, d, world_rank(), Backend::kCpu, one_thread());
+  std::unique_ptr<Solver> s = make_rank_solver(c, d, world_rank(), backend, one_thread());
   EXPECT_GT(s->local_particles().count(kFluid), 0u)
       << "rank " << world_rank() << " owns no fluid: a cut misses the water";
-  std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, *s);
+  std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, *s, path);
   const GridGeometry g = s->grid().geometry();
   if (world_rank() == 0)
     std::printf("%s, %d ranks: %s\n", scheme, world_size(),
@@ -91,7 +98,7 @@ void expect_equivalent(const char* scheme) {
   std::shuffle(orders[2].begin(), orders[2].end(), std::mt19937(15));
   std::vector<std::unique_ptr<Solver>> refs(orders.size());
   for (std::size_t k = 0; k < orders.size(); ++k)
-    if (int(k) % world_size() == world_rank()) refs[k] = one_rank_in_order(c, orders[k]);
+    if (int(k) % world_size() == world_rank()) refs[k] = one_rank_in_order(c, orders[k], backend);
   auto gathered = [&](std::size_t k) {
     return gather_particles(MPI_COMM_WORLD, refs[k] ? refs[k]->host_particles() : ParticleSet{});
   };
@@ -122,7 +129,14 @@ void expect_equivalent(const char* scheme) {
     EXPECT_EQ(got.size() - got.count(kInactive), std::size_t(active));
   }
   const std::vector<long> work = ex->work_per_rank(*s);  // collective
-  if (world_rank() == 0) std::printf("  after: %s\n", ex->decomposition().describe(work).c_str());
+  const long sorts = s->rebuild_count();
+  if (world_rank() == 0)
+    std::printf("  after: %s; rank 0 sorted %ld times in %ld steps\n",
+                ex->decomposition().describe(work).c_str(), sorts, kSteps);
+}
+
+bool have_gpu() {
+  return cuda_device_count() > 0;
 }
 
 TEST(BisectionEquivalence, PFlowThroughTheViolentPhase) {
@@ -131,6 +145,22 @@ TEST(BisectionEquivalence, PFlowThroughTheViolentPhase) {
 
 TEST(BisectionEquivalence, TextbookThroughTheViolentPhase) {
   expect_equivalent("textbook");
+}
+
+TEST(BisectionEquivalence, PFlowOnOneSharedGpu) {
+  if (!have_gpu()) GTEST_SKIP() << "no CUDA GPU";
+  expect_equivalent("pflow", Backend::kCuda);
+}
+
+TEST(BisectionEquivalence, TextbookOnOneSharedGpu) {
+  if (!have_gpu()) GTEST_SKIP() << "no CUDA GPU";
+  expect_equivalent("textbook", Backend::kCuda);
+}
+
+// The earlier path (the whole state through the host, the halo rebuilt every step).
+TEST(BisectionEquivalence, PFlowOnOneSharedGpuThroughTheHost) {
+  if (!have_gpu()) GTEST_SKIP() << "no CUDA GPU";
+  expect_equivalent("pflow", Backend::kCuda, HaloPath::kState);
 }
 
 }  // namespace

@@ -1,0 +1,58 @@
+// The values a halo refresh carries (src/mpi/halo_exchange.cpp), packed per particle
+// as reals so that one buffer layout serves every backend: the CPU packs its host
+// arrays, the GPU packs on the device (cuda/halo_values.cu) and only the packed slots
+// cross to the host.
+#pragma once
+
+#include <vector>
+
+#include "mps/real.hpp"
+#include "physics/particle_view.hpp"
+
+namespace mps {
+
+enum class HaloFields {
+  kMotion,    // position and velocity: after the corrector, the prediction and the collision
+  kPressure,  // pressure and number density: after the density stage
+};
+
+MPS_HD constexpr int halo_width(HaloFields f) {
+  return f == HaloFields::kMotion ? 6 : 2;
+}
+
+MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
+  if (f == HaloFields::kMotion) {
+    const Vec3 r = p.pos[i], u = p.vel[i];
+    out[0] = r.x, out[1] = r.y, out[2] = r.z, out[3] = u.x, out[4] = u.y, out[5] = u.z;
+  } else {
+    out[0] = p.pressure[i], out[1] = p.number_density[i];
+  }
+}
+
+// The copy keeps its own type (a fluid copy is a wall here); the GPU's packed points
+// follow the position.
+MPS_HD void unpack_halo(HaloFields f, const ParticleView& p, int i, const real* in) {
+  if (f == HaloFields::kMotion) {
+    p.pos[i] = {in[0], in[1], in[2]};
+    p.vel[i] = {in[3], in[4], in[5]};
+    if (p.pos4) p.pos4[i] = {in[0], in[1], in[2], real(p.type[i])};
+  } else {
+    p.pressure[i] = in[0], p.number_density[i] = in[1];
+  }
+}
+
+// Host loops over a list of slots (the CPU backend and the whole-state path).
+inline void pack_halo_slots(HaloFields f, const ParticleView& p, const std::vector<int>& slots,
+                            std::vector<real>& out) {
+  const int w = halo_width(f);
+  out.resize(slots.size() * w);
+  for (std::size_t k = 0; k < slots.size(); ++k) pack_halo(f, p, slots[k], out.data() + k * w);
+}
+
+inline void unpack_halo_slots(HaloFields f, const ParticleView& p, const std::vector<int>& slots,
+                              const std::vector<real>& in) {
+  const int w = halo_width(f);
+  for (std::size_t k = 0; k < slots.size(); ++k) unpack_halo(f, p, slots[k], in.data() + k * w);
+}
+
+}  // namespace mps
