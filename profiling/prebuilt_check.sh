@@ -13,7 +13,8 @@
 # With MPI=1 (a build with MPS_ENABLE_MPI=ON, tests/mpi/mps_tests_mpi carried too): the
 # GPU rank-equivalence tests under mpirun, and 300 steps of dambreak.toml on 1 rank and
 # on 2 and 4 ranks sharing the GPU, the halo through the whole host state ("state", the
-# earlier path) and slot by slot ("slots").
+# earlier path) and slot by slot ("slots"); with SCALING=1 also the CPU's strong and
+# weak scaling over this host's cores (profiling/mpi_bench.sh).
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
 #          MPI, SKIP: space-separated parts to leave out: tests tts profile bench sanitize)
 set -uo pipefail
@@ -55,6 +56,13 @@ if [ "${MPI:-0}" = 1 ]; then
     done
   done
   el mpi_runs
+  if [ "${SCALING:-0}" = 1 ]; then  # the CPU: strong and weak scaling on this host's cores
+    MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1 1x16 2x8 4x4 8x2" \
+      timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_strong.md"
+    MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1" WEAK=1 \
+      timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_weak.md"
+    el cpu_scaling
+  fi
 fi
 if ! skip tests; then
   timeout 90 "$B/tests/mps_tests_gpu" --gtest_brief=1 > "$OUT/gtest_gpu.txt" 2>&1
