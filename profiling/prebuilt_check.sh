@@ -61,6 +61,14 @@ if [ "${MPI:-0}" = 1 ]; then
       timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_strong.md"
     MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1" WEAK=1 \
       timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_weak.md"
+    for engine in opt1 simd; do  # issue 12's CPU step: the scalar loops against the SIMD passes
+      for t in 2 16; do
+        OMP_NUM_THREADS=$t timeout 60 "$B/mpsflow" run cases/dambreak.toml --backend cpu --threads $t \
+          --engine $engine --steps 20 --out /tmp/cpu_$engine --overwrite --quiet > /dev/null 2>&1
+        echo "cpu $engine $t threads: $(grep -E '^step ' /tmp/cpu_$engine/run.log | cut -c11-)" \
+          | tee -a "$OUT/cpu_engines.txt"
+      done
+    done
     el cpu_scaling
   fi
 fi
