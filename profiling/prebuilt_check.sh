@@ -16,7 +16,7 @@
 # earlier path) and slot by slot ("slots"); with SCALING=1 also the CPU's strong and
 # weak scaling over this host's cores (profiling/mpi_bench.sh).
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
-#          MPI, SKIP: space-separated parts to leave out: tests tts profile bench sanitize)
+#          MPI, SKIP: space-separated parts to leave out: tests tts skins profile bench sanitize)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=${B:-build-port}
@@ -81,6 +81,11 @@ mkdir -p "$OUT/tts"
 ENGINES="${ENGINES:-list list-fusedmin list-staged}" CASES=output LOGS="$OUT/tts" BUILDS="$B" \
   timeout 45 profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
+fi
+if ! skip skins; then  # the skin that gives the fewest microseconds with a cheaper list build
+  ENGINES="${SKIN_ENGINES:-list-staged}" SKINS="${SKINS:-0.15 0.2 0.25}" CASES=no_output \
+    LOGS="$OUT/tts" BUILDS="$B" timeout 60 profiling/time_to_solution.sh 1 > "$OUT/skins.txt" 2>&1
+  cat "$OUT/skins.txt"; el skins
 fi
 if ! skip profile; then
 for engine in ${PROFILE_ENGINES:-list list-staged}; do
