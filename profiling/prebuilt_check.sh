@@ -16,7 +16,7 @@
 # earlier path) and slot by slot ("slots"); with SCALING=1 also the CPU's strong and
 # weak scaling over this host's cores (profiling/mpi_bench.sh).
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
-#          MPI, SKIP: space-separated parts to leave out: tests tts skins profile bench sanitize)
+#          MPI, RUN_CASES: case names to run to their end, SKIP: space-separated parts to leave out: tests tts skins profile bench sanitize)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=${B:-build-port}
@@ -109,6 +109,10 @@ for tool in memcheck racecheck; do
   echo "$tool rc=$?"; tail -n 2 "$OUT/san_$tool.txt"
 done
 el sanitizers
+fi
+if [ -n "${RUN_CASES:-}" ]; then  # shipped cases changed since their last GPU run
+  CASES="$RUN_CASES" OUT="$OUT" timeout 120 profiling/cases_on_gpu.sh "$B" | tee "$OUT/cases.txt"
+  el cases
 fi
 if [ "${VT:-0}" -gt 0 ]; then
   timeout "$VT" env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
