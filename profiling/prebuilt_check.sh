@@ -16,7 +16,8 @@
 # earlier path) and slot by slot ("slots"); with SCALING=1 also the CPU's strong and
 # weak scaling over this host's cores (profiling/mpi_bench.sh).
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
-#          MPI, RUN_CASES: case names to run to their end, SKIP: space-separated parts to leave out: tests tts skins profile bench sanitize)
+#          MPI, RUN_CASES: case names to run to their end, SKIP: space-separated parts to leave out: tests tts skins profile bench sanitize
+#          wavemaker)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=${B:-build-port}
@@ -73,7 +74,8 @@ if [ "${MPI:-0}" = 1 ]; then
   fi
 fi
 if ! skip tests; then
-  timeout 90 "$B/tests/mps_tests_gpu" --gtest_brief=1 > "$OUT/gtest_gpu.txt" 2>&1
+  timeout 120 "$B/tests/mps_tests_gpu" --gtest_brief=1 --gtest_filter='-CudaWavemaker.*' \
+    > "$OUT/gtest_gpu.txt" 2>&1
   echo "GPU tests rc=$?"; grep -E "PASSED|FAILED|SKIPPED" "$OUT/gtest_gpu.txt" | head -20; el tests
 fi
 if ! skip tts; then
@@ -113,6 +115,11 @@ fi
 if [ -n "${RUN_CASES:-}" ]; then  # shipped cases changed since their last GPU run
   CASES="$RUN_CASES" OUT="$OUT" timeout 120 profiling/cases_on_gpu.sh "$B" | tee "$OUT/cases.txt"
   el cases
+fi
+if ! skip wavemaker; then  # the long GPU test (5 and 2.5 mm flumes), on its own
+  timeout 150 "$B/tests/mps_tests_gpu" --gtest_filter='CudaWavemaker.*' > "$OUT/gtest_wavemaker.txt" 2>&1
+  echo "wave maker GPU test rc=$?"; grep -E "OK \]|FAILED|l0|gauge|theory" "$OUT/gtest_wavemaker.txt" | head -20
+  el wavemaker
 fi
 if [ "${VT:-0}" -gt 0 ]; then
   timeout "$VT" env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
