@@ -38,7 +38,7 @@ skip() { [[ " ${SKIP:-} " == *" $1 "* ]]; }
 if [ "${MPI:-0}" = 1 ]; then
   mpi=(mpirun --oversubscribe --allow-run-as-root)
   for np in 2 4; do
-    timeout 120 "${mpi[@]}" -np $np "$B/tests/mpi/mps_tests_mpi" --gtest_filter='*OnOneSharedGpu*' \
+    timeout 80 "${mpi[@]}" -np $np "$B/tests/mpi/mps_tests_mpi" --gtest_filter='*OnOneSharedGpu*' \
       > "$OUT/gtest_mpi_gpu_$np.txt" 2>&1
     echo "MPI GPU tests, $np ranks: rc=$?"
     grep -E "OK \]|FAILED|SKIPPED|step|after" "$OUT/gtest_mpi_gpu_$np.txt" | head -40
@@ -48,7 +48,7 @@ if [ "${MPI:-0}" = 1 ]; then
     for h in slots state; do
       [ $r = 1 ] && [ $h = state ] && continue
       s0=$EPOCHREALTIME
-      timeout 60 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$B/mpsflow" run cases/dambreak.toml \
+      timeout 40 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$B/mpsflow" run cases/dambreak.toml \
         --backend cuda --steps 300 --out /tmp/mpi_${r}_$h --overwrite --quiet \
         $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$h\"" ) > "$OUT/mpi_${r}_$h.txt" 2>&1
       rc=$?; e0=$EPOCHREALTIME
@@ -60,21 +60,6 @@ if [ "${MPI:-0}" = 1 ]; then
     done
   done
   el mpi_runs
-  if [ "${SCALING:-0}" = 1 ]; then  # the CPU: strong and weak scaling on this host's cores
-    MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1 1x16 2x8 4x4 8x2" \
-      timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_strong.md"
-    MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1" WEAK=1 \
-      timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_weak.md"
-    for engine in opt1 simd; do  # issue 12's CPU step: the scalar loops against the SIMD passes
-      for t in 2 16; do
-        OMP_NUM_THREADS=$t timeout 60 "$B/mpsflow" run cases/dambreak.toml --backend cpu --threads $t \
-          --engine $engine --steps 20 --out /tmp/cpu_$engine --overwrite --quiet > /dev/null 2>&1
-        echo "cpu $engine $t threads: $(grep -E '^step ' /tmp/cpu_$engine/run.log | cut -c11-)" \
-          | tee -a "$OUT/cpu_engines.txt"
-      done
-    done
-    el cpu_scaling
-  fi
 fi
 if ! skip tests; then
   timeout 120 "$B/tests/mps_tests_gpu" --gtest_brief=1 --gtest_filter='-CudaWavemaker.*' \
@@ -118,6 +103,21 @@ fi
 if [ -n "${RUN_CASES:-}" ]; then  # shipped cases changed since their last GPU run
   CASES="$RUN_CASES" OUT="$OUT" timeout 120 profiling/cases_on_gpu.sh "$B" | tee "$OUT/cases.txt"
   el cases
+fi
+if [ "${SCALING:-0}" = 1 ]; then  # the CPU: strong and weak scaling on this host's cores
+  MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1 1x16 2x8 4x4 8x2" \
+    timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_strong.md"
+  MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1" WEAK=1 \
+    timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_weak.md"
+  for engine in opt1 simd; do  # issue 12's CPU step: the scalar loops against the SIMD passes
+    for t in 2 16; do
+      OMP_NUM_THREADS=$t timeout 60 "$B/mpsflow" run cases/dambreak.toml --backend cpu --threads $t \
+        --engine $engine --steps 20 --out /tmp/cpu_$engine --overwrite --quiet > /dev/null 2>&1
+      echo "cpu $engine $t threads: $(grep -E '^step ' /tmp/cpu_$engine/run.log | cut -c11-)" \
+        | tee -a "$OUT/cpu_engines.txt"
+    done
+  done
+  el cpu_scaling
 fi
 if ! skip wavemaker; then  # the long GPU test (5 and 2.5 mm flumes), on its own
   timeout 150 "$B/tests/mps_tests_gpu" --gtest_filter='CudaWavemaker.*' > "$OUT/gtest_wavemaker.txt" 2>&1
