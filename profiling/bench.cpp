@@ -2,10 +2,14 @@
 // host-device copies excluded) for every CPU and GPU variant in one run, the whole step
 // per stage, and each time against the floor set by the card's measured ceilings.
 // The parts of a neighbour rebuild (sort, gather, tile cut, each list builder in each
-// form) are timed on the default engine's state at 20 points of the run.
+// form) are timed on the default engine's state at 20 points of the run. With
+// --rebuilds-from ENGINE=RUNLOG (the run.log of a full run with that engine) each
+// density variant also gets its share of the search: the pass plus (sort + gather + its
+// tile cut or list build) divided by the steps between rebuilds as they happened in that
+// run (every step for an engine that sorts every step).
 //   mpsflow-bench CASE [--steps N] [--cpu-steps N] [--no-cpu] [--no-gpu] [--steps-only]
-//                      [--rebuild-only] [--rebuild-reps N] [--set k=v]...
-//                      [--markdown FILE] [--json FILE]
+//                      [--rebuild-only] [--rebuild-reps N] [--rebuilds-from ENGINE=LOG]...
+//                      [--set k=v]... [--markdown FILE] [--json FILE]
 #include <omp.h>
 
 #include <algorithm>
@@ -40,6 +44,9 @@ struct Options {
   bool steps_only = false;    // whole steps only, no density variants (scale runs)
   bool rebuild_only = false;  // the rebuild's parts only (no passes, steps or CPU)
   int rebuild_reps = 20;      // calls of each rebuild part per timing (mean)
+  // Steps per rebuild of a full run, by engine (--rebuilds-from), and where it came from.
+  std::map<std::string, double> steps_per_rebuild;
+  std::map<std::string, std::string> rebuilds_source;
   std::string markdown, json;
 };
 
@@ -138,6 +145,9 @@ struct Report {
   std::vector<StepRun> step_runs;
   double step_floor = 0;
   std::string rebuild_note;  // the last rebuild timing's list capacity and form
+  // Mean ms of each rebuild part (run_rebuild_parts): sort, gather, tiles, then each
+  // list builder's compact and 32-bit build.
+  std::vector<double> rebuild_ms;
 };
 
 struct GpuVariant {
@@ -242,7 +252,80 @@ void run_rebuild_parts(const Case& c, const Options& o, Report& r) {
     r.rebuild_note = "list capacity " + std::to_string(t.list_capacity) +
                      (t.compact_fits ? "" : "; compact entries did not fit, built 32-bit");
   }
+  r.rebuild_ms.clear();
+  for (const Row& row : rows) r.rebuild_ms.push_back(row.s.mean());
   r.rows.insert(r.rows.end(), rows.begin(), rows.end());
+}
+
+// What one rebuild of the engine costs [ms]: the sort and gather, and its tile cut or
+// its list build (compact entries, its own builder).
+double rebuild_cost_ms(const EngineEntry& e, const Report& r) {
+  double ms = r.rebuild_ms[0] + r.rebuild_ms[1];
+  if (e.engine == Engine::kTile) ms += r.rebuild_ms[2];
+  if (e.engine == Engine::kList)
+    ms += r.rebuild_ms[3 + 2 * int(e.list_builder) + (e.list_compact ? 0 : 1)];
+  return ms;
+}
+
+// The density rows again with each engine's share of the search added to every sample:
+// engines that keep their order between rebuilds (list, tile) at the full run's steps
+// per rebuild (skipped without one), the others at a sort every step.
+void add_search_share(const Options& o, Report& r) {
+  std::vector<Row> rows;
+  for (const Row& row : r.rows) {
+    if (row.group != "density" || row.variant.rfind("GPU ", 0) != 0) continue;
+    const std::string name = row.variant.substr(4, row.variant.find(' ', 4) - 4);
+    const EngineEntry& e = find_engine(Backend::kCuda, name);
+    const bool keeps = e.engine == Engine::kList || e.engine == Engine::kTile;
+    const auto given = o.steps_per_rebuild.find(name);
+    if (keeps && given == o.steps_per_rebuild.end()) continue;
+    const double interval = keeps ? given->second : 1.0;
+    const double share = rebuild_cost_ms(e, r) / interval;
+    Row with = row;
+    with.group = "density + search";
+    with.variant += keeps ? " (a rebuild every " + std::to_string(interval).substr(0, 4) +
+                                " steps, " + o.rebuilds_source.at(name) + ")"
+                          : " (a sort every step)";
+    for (double& ms : with.s.ms) ms += share;
+    rows.push_back(with);
+  }
+  // The list pass with the other builders (same pass, another build).
+  for (const EngineEntry& e : kEngines) {
+    const auto given = o.steps_per_rebuild.find(e.name);
+    if (e.backend != Backend::kCuda || e.engine != Engine::kList ||
+        e.list_builder == kDefaultListBuilder || given == o.steps_per_rebuild.end())
+      continue;
+    for (const Row& row : r.rows)
+      if (row.group == "density" && row.variant.rfind("GPU list (", 0) == 0 &&
+          row.variant.size() > 5 && row.variant.substr(row.variant.size() - 5) == ": 128") {
+        Row with = row;
+        with.group = "density + search";
+        with.variant = std::string("GPU ") + e.name + " (list pass, " + e.summary +
+                       "): 128 (a rebuild every " + std::to_string(given->second).substr(0, 4) +
+                       " steps, " + o.rebuilds_source.at(e.name) + ")";
+        const double share = rebuild_cost_ms(e, r) / given->second;
+        for (double& ms : with.s.ms) ms += share;
+        rows.push_back(with);
+      }
+  }
+  r.rows.insert(r.rows.end(), rows.begin(), rows.end());
+}
+
+// Steps per rebuild from a run.log: "steps     N (now at ...)" and "rebuilds  R sorts".
+double read_steps_per_rebuild(const std::string& log) {
+  std::ifstream in(log);
+  if (!in) throw std::runtime_error("--rebuilds-from: cannot read " + log);
+  double steps = 0, rebuilds = 0;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream words(line);
+    std::string key;
+    words >> key;
+    if (key == "steps") words >> steps;
+    if (key == "rebuilds") words >> rebuilds;
+  }
+  if (!(steps > 0 && rebuilds > 0))
+    throw std::runtime_error("--rebuilds-from: " + log + " has no steps and rebuilds lines");
+  return steps / rebuilds;
 }
 
 void run_gpu(const Case& c, const Options& o, Report& r) {
@@ -258,6 +341,7 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
   if (!o.steps_only) {
     run_rebuild_parts(c, o, r);
     run_density_variants(c, o, r);
+    add_search_share(o, r);
   }
   r.step_floor = step_floor_ms(r.count, r.ceilings);
   const std::pair<const char*, bool> runs[] = {{"thread", false},        {"thread", true},
@@ -314,7 +398,10 @@ std::string markdown(const Report& r, const Options& o) {
     << "card: " << r.card << "; date " << r.date << "; commit " << r.commit << "\n"
     << "command: `mpsflow-bench " << o.case_path << " --steps " << o.steps << " --cpu-steps "
     << o.cpu_steps << (o.rebuild_only ? " --rebuild-only" : "") << " --rebuild-reps "
-    << o.rebuild_reps << "`\n\n";
+    << o.rebuild_reps;
+  for (const auto& [engine, log] : o.rebuilds_source)
+    m << " --rebuilds-from " << engine << "=" << log;
+  m << "`\n\n";
   if (r.ceilings.copy_gb_s > 0)
     m << "measured ceilings: copy " << std::setprecision(0) << r.ceilings.copy_gb_s
       << " GB/s, FP32 " << std::setprecision(1) << r.ceilings.fp32_tflop_s << " TFLOP/s\n";
@@ -416,7 +503,15 @@ Options parse(int argc, char** argv) {
       o.rebuild_only = true;
     else if (a == "--rebuild-reps")
       o.rebuild_reps = std::stoi(next());
-    else if (a == "--set")
+    else if (a == "--rebuilds-from") {
+      const std::string v = next();
+      const std::size_t eq = v.find('=');
+      if (eq == std::string::npos) throw std::runtime_error("--rebuilds-from needs ENGINE=RUNLOG");
+      const std::string engine = v.substr(0, eq);
+      find_engine(Backend::kCuda, engine);  // throws for an unknown engine
+      o.steps_per_rebuild[engine] = read_steps_per_rebuild(v.substr(eq + 1));
+      o.rebuilds_source[engine] = v.substr(eq + 1);
+    } else if (a == "--set")
       o.overrides.push_back(next());
     else if (a == "--markdown")
       o.markdown = next();

@@ -87,8 +87,15 @@ done
 cat "$OUT/profile_stages.txt"; el profile
 fi
 if ! skip bench; then
-timeout 25 "$B/profiling/mpsflow-bench" cases/dambreak.toml --rebuild-only --steps 8000 \
-  --rebuild-reps 5 --markdown "$OUT/rebuild.md" > "$OUT/rebuild.txt" 2>&1
+# the paper's protocol for every engine, each density pass with its share of the search
+# at the full runs' rebuild rates (the time-to-solution logs above)
+shares=()
+for e in list list-staged; do
+  log="$OUT/tts/$(basename "$B")_dambreak_output_$e.log"
+  [ -f "$log" ] && shares+=(--rebuilds-from "$e=$log")
+done
+timeout 120 "$B/profiling/mpsflow-bench" cases/dambreak.toml --no-cpu --steps 200 --rebuild-reps 10 \
+  "${shares[@]}" --markdown "$OUT/rebuild.md" > "$OUT/rebuild.txt" 2>&1
 cat "$OUT/rebuild.md"; el bench
 fi
 if ! skip sanitize; then
