@@ -1,0 +1,110 @@
+// The halo kept between rebuilds (parallel.halo = "slots"), on the CPU. The GPU list
+// engine keeps its halo for several steps (until its rebuild check is due) and refreshes
+// only the halo's values in between; the CPU sorts every step, so its halo is rebuilt
+// every step and that path would go untested in CI. Here the CPU backend is wrapped so
+// that its rebuild check is due only every kKeep-th step, with a bucket skin wide enough
+// for it: a bucket is re (1 + 1.0) wide, and a particle moves at most 0.1 l0 a step
+// (CFL 0.1), so in kKeep = 8 steps two particles close at most 1.6 l0 of the re = 2.1 l0
+// skin, and the halo built at the first of them still holds every neighbour. The CPU
+// still re-orders every step, so the slots are found again after each sort. A halo that
+// went stale, or slots that did not follow the sort, would put neighbours l0 out of
+// place at once; the ranks must stay within rounding of one rank, as RankEquivalence
+// asks of the rebuilt halo.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "mpi_support.hpp"
+#include "physics/pair_terms.hpp"
+#include "solver/step_backend.hpp"
+
+namespace mps::test {
+namespace {
+
+constexpr long kKeep = 8;
+
+// The CPU backend with its rebuild check due every kKeep-th time it is asked.
+class KeptHaloBackend final : public StepBackend {
+ public:
+  explicit KeptHaloBackend(std::unique_ptr<StepBackend> cpu) : b_(std::move(cpu)) {}
+  bool rebuild_due() const override { return asked_++ % kKeep == 0; }
+
+  std::string name() const override { return b_->name(); }
+  void set_options(const SolverOptions& o) override { b_->set_options(o); }
+  void sort_by_bucket() override { b_->sort_by_bucket(); }
+  void request_rebuild() override { b_->request_rebuild(); }
+  void move_solids(const RigidSteps& s) override { b_->move_solids(s); }
+  void viscosity_and_predict(double dt) override { b_->viscosity_and_predict(dt); }
+  void collision(double dt) override { b_->collision(dt); }
+  void density_and_pressure() override { b_->density_and_pressure(); }
+  void min_pressure() override { b_->min_pressure(); }
+  void gradient_and_correct(double dt) override { b_->gradient_and_correct(dt); }
+  void shift() override { b_->shift(); }
+  void smooth_output_pressure() override { b_->smooth_output_pressure(); }
+  real max_fluid_speed() override { return b_->max_fluid_speed(); }
+  void plan_next_step(double dt, real v) override { b_->plan_next_step(dt, v); }
+  long active_count() const override { return b_->active_count(); }
+  long rebuild_count() const override { return b_->rebuild_count(); }
+  void run_stages(const std::function<void()>& f, double dt, bool r) override {
+    b_->run_stages(f, dt, r);
+  }
+  void stage_begin(Stage s) override { b_->stage_begin(s); }
+  void stage_end(Stage s) override { b_->stage_end(s); }
+  const std::array<double, kNumStages>& stage_seconds() override { return b_->stage_seconds(); }
+  void reset_stage_seconds() override { b_->reset_stage_seconds(); }
+  void neighbour_pass(Stage s) override { b_->neighbour_pass(s); }
+  const std::vector<Vec3>& host_accel() override { return b_->host_accel(); }
+  const std::vector<real>& host_min_pressure() override { return b_->host_min_pressure(); }
+  const ParticleSet& host_particles() override { return b_->host_particles(); }
+  ParticleSet& local_particles() override { return b_->local_particles(); }
+  void pull_host() override { b_->pull_host(); }
+  void push_host(bool resized) override { b_->push_host(resized); }
+  const std::vector<std::int64_t>& local_ids() override { return b_->local_ids(); }
+  void set_halo_slots(const std::vector<int>& s, const std::vector<int>& r) override {
+    b_->set_halo_slots(s, r);
+  }
+  void read_halo(HaloFields f, std::vector<real>& out) override { b_->read_halo(f, out); }
+  void write_halo(HaloFields f, const std::vector<real>& in) override { b_->write_halo(f, in); }
+
+ private:
+  std::unique_ptr<StepBackend> b_;
+  mutable long asked_ = 0;
+};
+
+std::unique_ptr<StepBackend> make_kept_halo_backend(const StepContext& context,
+                                                    ParticleSet particles,
+                                                    const SolverOptions& options) {
+  return std::make_unique<KeptHaloBackend>(
+      make_cpu_backend(context, std::move(particles), options));
+}
+
+// dambreak_2d shrunk as in BisectionEquivalence (every cut through the water), wide buckets.
+Case kept_halo_case() {
+  return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
+                   {"tank.interior=[0.25,0.2]", "fluid.size=[0.1,0.15]", "time.bucket_skin=1.0"});
+}
+
+TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
+  constexpr long kSteps = 400;
+  const Case c = kept_halo_case();
+  const ParticleSet want = world_rank() == 0 ? run_single(c, kSteps) : ParticleSet{};
+  const Decomposition d = decompose(DecompositionKind::kBisection, c, world_size());
+  const BucketGrid grid(c.physics);
+  Solver s(make_kept_halo_backend, c.physics,
+           slab_particles(c.particles, d, grid.geometry(), world_rank()), one_thread());
+  std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, s);
+  for (long k = 0; k < kSteps; ++k) s.step();
+  const long sorts = s.rebuild_count();
+  const ParticleSet got = gather_particles(MPI_COMM_WORLD, ex->owned(s));
+  if (world_rank() != 0) return;
+  expect_ids_complete(got, c.particles.size());
+  const Difference diff = compare(got, want);
+  EXPECT_EQ(diff.type_mismatches, 0);
+  EXPECT_LE(diff.max_position, 1e-3 * c.physics.l0);
+  EXPECT_GE(sorts, kSteps);  // the CPU still sorted every step
+  std::printf("%d ranks, halo rebuilt every %ld steps, %ld steps: largest difference %.3g l0\n",
+              world_size(), kKeep, kSteps, diff.max_position / c.physics.l0);
+}
+
+}  // namespace
+}  // namespace mps::test
