@@ -88,7 +88,9 @@ endif()
 file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
      src/physics/*.cpp src/neighbour/*.cpp src/case/*.cpp src/geometry/*.cpp src/cpu/*.cpp src/io/*.cpp src/solver/*.cpp
      src/motion/*.cpp)
-add_library(mps_core STATIC ${MPS_CORE_SOURCES})
+# The version and commit in one generated source, so that a new commit recompiles it alone.
+configure_file(src/build_info.cpp.in ${CMAKE_BINARY_DIR}/generated/build_info.cpp @ONLY)
+add_library(mps_core STATIC ${MPS_CORE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
 target_include_directories(mps_core PUBLIC include PRIVATE src)
 target_include_directories(mps_core SYSTEM PRIVATE ${MPS_TOMLPLUSPLUS_INCLUDE})
 # -fno-math-errno lets sqrt vectorise in the SIMD density loop.
@@ -102,8 +104,6 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCH
   set_source_files_properties(src/cpu/number_density_simd.cpp src/cpu/momentum_simd.cpp PROPERTIES
     COMPILE_OPTIONS "-ffast-math;-fno-finite-math-only;-mrecip")
 endif()
-target_compile_definitions(mps_core PUBLIC MPS_VERSION="${PROJECT_VERSION}"
-                                            MPS_GIT_COMMIT="${MPS_GIT_COMMIT}")
 if(MPS_DOUBLE)
   target_compile_definitions(mps_core PUBLIC MPS_DOUBLE)
 endif()

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "bench/gpu_bench.hpp"
+#include "mps/build_info.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
@@ -136,7 +137,7 @@ struct StepRun {
 };
 
 struct Report {
-  std::string card = "cpu only", date, commit = MPS_GIT_COMMIT, case_name;
+  std::string card = "cpu only", date, commit = git_commit(), case_name;
   std::size_t particles = 0;
   std::string grid;
   bench::Ceilings ceilings;

@@ -23,6 +23,7 @@
 
 #include "app/probes.hpp"
 #include "app/world.hpp"
+#include "mps/build_info.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/io.hpp"
@@ -347,8 +348,8 @@ std::string options_text(const RunOptions& opt, const fs::path& out) {
 // Written when the run starts (a killed run keeps it); a restart appends a section.
 void write_log_head(const fs::path& out, bool append, const std::string& text, const Case& c) {
   std::ofstream log(out / "run.log", append ? std::ios::app : std::ios::trunc);
-  log << (append ? "\n=== restart ===\n" : "") << "mpsflow " << MPS_VERSION << " (commit "
-      << MPS_GIT_COMMIT << "), started " << local_time() << "\n"
+  log << (append ? "\n=== restart ===\n" : "") << "mpsflow " << version() << " (commit "
+      << git_commit() << "), started " << local_time() << "\n"
       << text << "\ncase text:\n"
       << c.text << (c.text.empty() || c.text.back() == '\n' ? "" : "\n") << "\n";
 }
