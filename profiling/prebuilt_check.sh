@@ -3,11 +3,14 @@
 # compiling: the GPU tests, the time to solution of the list engines, the stage profile,
 # the rebuild bench, compute-sanitizer on the staged list build and (with VT seconds) the
 # validation runs with the corrective matrix. Writes $OUT (default build-port/out).
-# Build on the other machine (sm_90, no -march=native so the binaries run on any x86-64
-# host, no MPI):
-#   cmake -S . -B build-port -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CUDA_ARCHITECTURES=90 \
-#     -DMPS_ENABLE_MPI=OFF -DMPS_NATIVE=OFF && cmake --build build-port --target mpsflow mps_tests_gpu mpsflow-bench
-# and carry build-port/{mpsflow,tests/mps_tests_gpu,profiling/mpsflow-bench} (56 MB).
+# Build on the other machine (sm_90 machine code only, fatbins compressed so that the four
+# binaries fit one call's 64 MiB carry, no -march=native so they run on any x86-64 host;
+# MPI on for the MPI=1 part, off otherwise):
+#   cmake -S . -B build-port -G Ninja -DCMAKE_BUILD_TYPE=Release -DMPS_NATIVE=OFF \
+#     -DCMAKE_CUDA_ARCHITECTURES=90-real -DCMAKE_CUDA_FLAGS=-Xfatbin=-compress-all -DMPS_ENABLE_MPI=ON
+#   cmake --build build-port --target mpsflow mps_tests_gpu mpsflow-bench mps_tests_mpi
+# and carry build-port/{mpsflow,tests/mps_tests_gpu,tests/mpi/mps_tests_mpi,
+# profiling/mpsflow-bench} (16 MB).
 # The test binary reads the cases from its compiled-in source path (SOURCE_DIR, the
 # build machine's tree): linked to this tree when absent.
 # With MPI=1 (a build with MPS_ENABLE_MPI=ON, tests/mpi/mps_tests_mpi carried too): the
@@ -16,8 +19,8 @@
 # earlier path) and slot by slot ("slots"); with SCALING=1 also the CPU's strong and
 # weak scaling over this host's cores (profiling/mpi_bench.sh).
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
-#          MPI, RUN_CASES: case names to run to their end, SKIP: space-separated parts to leave out: tests tts skins profile bench sanitize
-#          wavemaker)
+#          MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
+#          out, of: tests tts skins profile bench sanitize wavemaker)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 B=${B:-build-port}
