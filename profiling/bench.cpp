@@ -273,41 +273,33 @@ double rebuild_cost_ms(const EngineEntry& e, const Report& r) {
 // per rebuild (skipped without one), the others at a sort every step.
 void add_search_share(const Options& o, Report& r) {
   std::vector<Row> rows;
-  for (const Row& row : r.rows) {
-    if (row.group != "density" || row.variant.rfind("GPU ", 0) != 0) continue;
-    const std::string name = row.variant.substr(4, row.variant.find(' ', 4) - 4);
-    const EngineEntry& e = find_engine(Backend::kCuda, name);
+  // add: the row's samples plus the engine's search share, relabelled; nothing where the
+  // engine keeps its order and no full run gave its rebuild rate.
+  const auto add = [&](const Row& row, const EngineEntry& e, const std::string& variant) {
     const bool keeps = e.engine == Engine::kList || e.engine == Engine::kTile;
-    const auto given = o.steps_per_rebuild.find(name);
-    if (keeps && given == o.steps_per_rebuild.end()) continue;
+    const auto given = o.steps_per_rebuild.find(e.name);
+    if (keeps && given == o.steps_per_rebuild.end()) return;
     const double interval = keeps ? given->second : 1.0;
     const double share = rebuild_cost_ms(e, r) / interval;
     Row with = row;
     with.group = "density + search";
-    with.variant += keeps ? " (a rebuild every " + std::to_string(interval).substr(0, 4) +
-                                " steps, " + o.rebuilds_source.at(name) + ")"
-                          : " (a sort every step)";
+    with.variant = variant + (keeps ? " (a rebuild every " + std::to_string(interval).substr(0, 4) +
+                                          " steps, " + o.rebuilds_source.at(e.name) + ")"
+                                    : " (a sort every step)");
     for (double& ms : with.s.ms) ms += share;
     rows.push_back(with);
-  }
-  // The list pass with the other builders (same pass, another build).
-  for (const EngineEntry& e : kEngines) {
-    const auto given = o.steps_per_rebuild.find(e.name);
-    if (e.backend != Backend::kCuda || e.engine != Engine::kList ||
-        e.list_builder == kDefaultListBuilder || given == o.steps_per_rebuild.end())
-      continue;
-    for (const Row& row : r.rows)
-      if (row.group == "density" && row.variant.rfind("GPU list (", 0) == 0 &&
-          row.variant.size() > 5 && row.variant.substr(row.variant.size() - 5) == ": 128") {
-        Row with = row;
-        with.group = "density + search";
-        with.variant = std::string("GPU ") + e.name + " (list pass, " + e.summary +
-                       "): 128 (a rebuild every " + std::to_string(given->second).substr(0, 4) +
-                       " steps, " + o.rebuilds_source.at(e.name) + ")";
-        const double share = rebuild_cost_ms(e, r) / given->second;
-        for (double& ms : with.s.ms) ms += share;
-        rows.push_back(with);
-      }
+  };
+  for (const Row& row : r.rows) {
+    const auto v = std::find_if(kGpuVariants.begin(), kGpuVariants.end(),
+                                [&](const GpuVariant& g) { return g.label == row.variant; });
+    if (row.group != "density" || v == kGpuVariants.end()) continue;
+    add(row, find_engine(Backend::kCuda, v->engine), row.variant);
+    // The list pass with the other builders (the same pass, another build).
+    if (v->engine != "list" || v->block != 128) continue;
+    for (const EngineEntry& e : kEngines)
+      if (e.backend == Backend::kCuda && e.engine == Engine::kList &&
+          e.list_builder != kDefaultListBuilder)
+        add(row, e, std::string("GPU ") + e.name + " (list pass, " + e.summary + "): 128");
   }
   r.rows.insert(r.rows.end(), rows.begin(), rows.end());
 }

@@ -204,16 +204,9 @@ class CpuBackend final : public StepBackend {
     min_pressure_.assign(particles_.size(), real(0));
   }
   ParticleView view() {
-    ParticleView v;
-    v.pos = particles_.position.data();
-    v.vel = particles_.velocity.data();
+    ParticleView v = host_view(particles_);
     v.accel = accel_.data();
-    v.pressure = particles_.pressure.data();
-    v.number_density = particles_.number_density.data();
     v.min_pressure = min_pressure_.data();
-    v.type = particles_.type.data();
-    v.body = particles_.body.data();
-    v.n = static_cast<int>(particles_.size());
     return v;
   }
 

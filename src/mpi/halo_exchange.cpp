@@ -29,17 +29,6 @@ int distance(const BucketBox& b, const BucketCell& c) {
   return d;
 }
 
-ParticleView host_view(ParticleSet& p) {
-  ParticleView v;
-  v.pos = p.position.data();
-  v.vel = p.velocity.data();
-  v.pressure = p.pressure.data();
-  v.number_density = p.number_density.data();
-  v.type = p.type.data();
-  v.n = static_cast<int>(p.size());
-  return v;
-}
-
 class Timer {
  public:
   explicit Timer(double& total) : total_(total), t0_(MPI_Wtime()) {}

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 
+#include "mps/particles.hpp"
 #include "mps/real.hpp"
 
 namespace mps {
@@ -20,6 +21,20 @@ struct ParticleView {
   Vec4* pos4 = nullptr;          // GPU only: position + type, kept in step with pos and type
   int n = 0;
 };
+
+// The view of a host particle set's own fields (no scratch: accel, min_pressure and
+// pos4 stay null).
+inline ParticleView host_view(ParticleSet& p) {
+  ParticleView v;
+  v.pos = p.position.data();
+  v.vel = p.velocity.data();
+  v.pressure = p.pressure.data();
+  v.number_density = p.number_density.data();
+  v.type = p.type.data();
+  v.body = p.body.data();
+  v.n = static_cast<int>(p.size());
+  return v;
+}
 
 // The paper's bucket struct: its particle range after the sort by bucket, and its
 // neighbour buckets as bucket numbers (a linked list of indices, no pointers), -1 past

@@ -9,22 +9,10 @@
 #include "neighbour/bucket_grid.hpp"
 #include "physics/lattice.hpp"
 #include "physics/particle_update.hpp"
+#include "physics/particle_view.hpp"
 #include "solver/step_backend.hpp"
 
 namespace mps {
-namespace {
-
-// The host state's view for the initial speed (the backend does not exist yet).
-ParticleView speed_view(ParticleSet& p) {
-  ParticleView v;
-  v.pos = p.position.data();
-  v.vel = p.velocity.data();
-  v.type = p.type.data();
-  v.n = static_cast<int>(p.size());
-  return v;
-}
-
-}  // namespace
 
 const char* stage_name(int stage) {
   static const char* names[kNumStages] = {"sort",         "viscosity", "collision", "density",
@@ -45,7 +33,7 @@ Solver::Solver(BackendFactory make_backend, const PhysicsParams& params, Particl
       dt_(start.dt) {
   if (!(dt_ > 0))
     dt_ = next_dt(
-        std::max(max_fluid_speed(speed_view(particles)), real(max_solid_speed(params_, time_))));
+        std::max(max_fluid_speed(host_view(particles)), real(max_solid_speed(params_, time_))));
   backend_ = make_backend(StepContext{params_, k_, *grid_}, std::move(particles), options);
 }
 
