@@ -112,6 +112,8 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   MPS_CUDA_CHECK(
       cudaHostGetDevicePointer(reinterpret_cast<void**>(&d_reductions_out_), h_reductions_, 0));
   dt_d_.resize(1);
+  zero_dt_d_.resize(1);
+  MPS_CUDA_CHECK(cudaMemsetAsync(zero_dt_d_.get(), 0, sizeof(double), stream_));
   reductions_d_.resize(4);
   MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
   timer_.enable(options.profile_stages);
@@ -186,6 +188,7 @@ ParticleView CudaBackend::device_view() {
   v.accel = accel_d_.get();
   v.pressure = a.pressure.get();
   v.number_density = a.number_density.get();
+  v.compression = a.compression.get();
   v.min_pressure = min_pressure_d_.get();
   v.n = n();
   return v;
@@ -246,9 +249,11 @@ void CudaBackend::collision(double) {
   launch_apply_collision(a, dt_d_.get());
 }
 
-void CudaBackend::density_and_pressure() {
+void CudaBackend::density_and_pressure(double dt) {
   const StageArgs a = args();
   launch_number_density(a);
+  // The step's dt is on the device since viscosity_and_predict (a graph's node copies it).
+  if (k_.continuity) launch_advance_compression(a, dt > 0 ? dt_d_.get() : zero_dt_d_.get());
   if (k_.wall_extrapolation) launch_wall_pressure(a);
 }
 

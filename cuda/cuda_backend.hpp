@@ -32,7 +32,7 @@ class CudaBackend final : public StepBackend {
   void move_solids(const RigidSteps& steps) override;
   void viscosity_and_predict(double dt) override;
   void collision(double dt) override;
-  void density_and_pressure() override;
+  void density_and_pressure(double dt) override;
   void min_pressure() override;
   void gradient_and_correct(double dt) override;
   void shift() override;
@@ -100,6 +100,7 @@ class CudaBackend final : public StepBackend {
   DeviceBuffer<Vec3> accel_d_;
   DeviceBuffer<real> min_pressure_d_;
   DeviceBuffer<double> dt_d_;
+  DeviceBuffer<double> zero_dt_d_;  // the output's density pass advances nothing
   DeviceBuffer<unsigned int> reductions_d_;
   // A decomposed run's halo: ids in the device order, the slots, the packed values.
   std::vector<std::int64_t> ids_;

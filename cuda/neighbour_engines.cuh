@@ -26,6 +26,7 @@
 #include "bucket_tiles.cuh"
 #include "cuda_check.hpp"
 #include "device_buckets.cuh"
+#include "physics/continuity_density.hpp"
 #include "physics/pair_terms.hpp"
 #include "solver/engine_table.hpp"
 
@@ -132,6 +133,11 @@ __device__ __forceinline__ void shuffle_combine(SymMat3& a, int lane_mask) {
 __device__ __forceinline__ void shuffle_combine(CorrectedGradientAcc& a, int lane_mask) {
   shuffle_combine(a.gradient, lane_mask);
   shuffle_combine(a.moment, lane_mask);
+}
+__device__ __forceinline__ void shuffle_combine(ContinuityAcc& a, int lane_mask) {
+  shuffle_combine(a.density, lane_mask);
+  shuffle_combine(a.divergence, lane_mask);
+  shuffle_combine(a.diffusion, lane_mask);
 }
 
 // ---- a thread per particle: the least pressure first ------------------------------------

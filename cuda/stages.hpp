@@ -47,6 +47,8 @@ void launch_move_solids(const ParticleView& p, const RigidSteps& steps, cudaStre
 // Per-particle updates; d_dt is the step's dt in device memory.
 void launch_predict(const StageArgs& a, const double* d_dt);
 void launch_apply_collision(const StageArgs& a, const double* d_dt);
+// The continuity density model's compression, after launch_number_density's pass.
+void launch_advance_compression(const StageArgs& a, const double* d_dt);
 // Proc 5, and the step's reductions where on (displacements from d_ref; none without it).
 void launch_correct(const StageArgs& a, const double* d_dt, const GridGeometry& grid,
                     const Vec4* d_ref, const StepReductions& reductions);

@@ -42,6 +42,13 @@ enum class OutputPressure {
   kSmoothed,  // kernel-weighted mean over the neighbours (docs/physics.md section 3)
 };
 
+// What the fluid's pressure comes from (docs/physics.md section 12).
+enum class DensityModel {
+  kNumberDensity,  // the equation of state of the particles' number density (the paper's)
+  kContinuity,     // of rho / rho0 evolved by the continuity equation with a diffusive
+                   // term (delta-SPH's, Molteni & Colagrossi 2009, in MPS operators)
+};
+
 // Particle shifting after the corrector (docs/physics.md section 10).
 enum class Shifting {
   kNone,     // particles move with the flow only (default)
@@ -110,13 +117,15 @@ struct PhysicsParams {
   GradientCorrection gradient_correction =
       GradientCorrection::kNone;  // physics.gradient_correction
   WallPressure wall_pressure = WallPressure::kNumberDensity;
-  OutputPressure output_pressure = OutputPressure::kRaw;  // output.pressure
-  bool collision = true;                                  // physics.collision
-  double restitution = 0.2;                               // collision: e
-  double collision_distance = 0.9;                        // collision: in units of l0
-  Shifting shifting = Shifting::kNone;                    // physics.shifting
-  double shifting_coefficient = 0.05;                     // C_s of dr = -C_s l0^2 grad C_i
-  double shifting_limit = 0.1;                            // largest shift per step, in l0
+  OutputPressure output_pressure = OutputPressure::kRaw;      // output.pressure
+  bool collision = true;                                      // physics.collision
+  double restitution = 0.2;                                   // collision: e
+  double collision_distance = 0.9;                            // collision: in units of l0
+  DensityModel density_model = DensityModel::kNumberDensity;  // physics.density_model
+  double density_diffusion = 0.1;       // delta of the continuity model's diffusive term
+  Shifting shifting = Shifting::kNone;  // physics.shifting
+  double shifting_coefficient = 0.05;   // C_s of dr = -C_s l0^2 grad C_i
+  double shifting_limit = 0.1;          // largest shift per step, in l0
   // Time step: fixed when dt_fixed > 0, else min(cfl l0 / u_max, acoustic l0 / c, dt_max).
   double dt_fixed = 0.0;
   double cfl = 0.1;
@@ -183,6 +192,9 @@ inline const char* to_string(GradientCorrection g) {
 }
 inline const char* to_string(OutputPressure o) {
   return o == OutputPressure::kRaw ? "raw" : "smoothed";
+}
+inline const char* to_string(DensityModel d) {
+  return d == DensityModel::kNumberDensity ? "number_density" : "continuity";
 }
 inline const char* to_string(Shifting s) {
   return s == Shifting::kNone ? "none" : "fickian";

@@ -20,6 +20,7 @@ namespace mps {
   X(Vec3, velocity)                                                                       \
   X(real, pressure)                                                                       \
   X(real, number_density)                                                                 \
+  X(real, compression) /* rho / rho0 - 1 by the continuity equation (density_model) */    \
   X(std::int8_t, type)                                                                    \
   X(std::int16_t, body) /* the solid a wall or dummy particle belongs to (0: the tank) */ \
   X(std::int64_t, id)   /* stable across steps, re-orderings and ranks */

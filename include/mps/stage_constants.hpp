@@ -18,6 +18,12 @@ struct StageConstants {
   // Particle shifting (physics.shifting): C l0^2 [m^2], the largest shift per step [m]
   // and the number density below which a particle is on the free surface.
   real shift_diffusion = 0, shift_limit = 0, surface_density = 0;
+  // The continuity density model (physics.density_model): d / n0_G of the divergence,
+  // delta h c 2d / (lambda0 n0_L) of the diffusive term's Laplacian [m^2/s / m^2], and the
+  // hydrostatic gradient of the compression, g / c^2 [1/m], which that term leaves alone.
+  bool continuity = false;
+  real divergence_scale = 0, density_diffusion = 0;
+  Vec3 hydrostatic_compression;
 };
 
 }  // namespace mps

@@ -61,7 +61,7 @@ const std::vector<SectionSchema>& schema() {
        {"density", "viscosity", "sound_speed", "gravity", "radius_density", "radius_gradient",
         "radius_laplacian", "clip_negative_pressure", "pressure_gradient", "gradient_correction",
         "wall_pressure", "restitution", "collision", "collision_distance", "shifting",
-        "shifting_coefficient", "shifting_limit"}},
+        "shifting_coefficient", "shifting_limit", "density_model", "density_diffusion"}},
       {"time", {"end", "dt", "cfl", "acoustic", "dt_max", "bucket_skin"}},
       {"output", {"interval", "probe_interval", "pressure"}},
       {"tank", {"interior", "wall_layers", "dummy_layers", "piston"}},
@@ -313,6 +313,12 @@ Shifting read_shifting(const CaseReader& r) {
                      {{"none", Shifting::kNone}, {"fickian", Shifting::kFickian}});
 }
 
+DensityModel read_density_model(const CaseReader& r) {
+  return read_choice(r, {"physics", "density_model"}, PhysicsParams{}.density_model,
+                     {{"number_density", DensityModel::kNumberDensity},
+                      {"continuity", DensityModel::kContinuity}});
+}
+
 OutputPressure read_output_pressure(const CaseReader& r) {
   return read_choice(r, {"output", "pressure"}, OutputPressure::kRaw,
                      {{"raw", OutputPressure::kRaw}, {"smoothed", OutputPressure::kSmoothed}});
@@ -387,6 +393,9 @@ void read_physics(const CaseReader& r, PhysicsParams& p) {
       r.number({"physics", "shifting_coefficient"}, kPositive, defaults.shifting_coefficient);
   p.shifting_limit =
       r.number({"physics", "shifting_limit"}, kUnitExcludingZero, defaults.shifting_limit);
+  p.density_model = read_density_model(r);
+  p.density_diffusion =
+      r.number({"physics", "density_diffusion"}, kNonNegative, defaults.density_diffusion);
 }
 
 void read_time(const CaseReader& r, PhysicsParams& p, RunParams& run) {

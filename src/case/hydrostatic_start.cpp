@@ -50,9 +50,10 @@ void compress_to_hydrostatic(ParticleSet& p, const PhysicsParams& physics) {
       return coordinate(p.position[a], v) < coordinate(p.position[b], v);
     });
     const std::size_t n = members.size();
-    const auto strain = [&](std::size_t k) {  // k counted from the bottom
-      return strain_per_depth * (double(n - 1 - k) + 0.5) * l0;
+    const auto depth = [&](std::size_t k) {  // k counted from the bottom
+      return (double(n - 1 - k) + 0.5) * l0;
     };
+    const auto strain = [&](std::size_t k) { return strain_per_depth * depth(k); };
     std::vector<double> height(n);
     for (std::size_t k = 0; k < n; ++k) height[k] = coordinate(p.position[members[k]], v);
     double shift = 0.5 * strain(0) * l0;  // how far particle k moves down
@@ -60,6 +61,8 @@ void compress_to_hydrostatic(ParticleSet& p, const PhysicsParams& physics) {
       // The gap below k shrinks by the mean strain of its two ends.
       if (k > 0) shift += 0.5 * (strain(k - 1) + strain(k)) * (height[k] - height[k - 1]);
       set_coordinate(p.position[members[k]], v, height[k] - shift);
+      // The continuity density model's state: rho g h = c^2 rho0 e.
+      p.compression[members[k]] = real(g * depth(k) / (physics.sound_speed * physics.sound_speed));
     }
   }
 }

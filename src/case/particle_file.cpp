@@ -89,6 +89,7 @@ ParticleSet read_particle_file(const std::string& path, int dim) {
     p.id[i] = static_cast<std::int64_t>(i);
     p.pressure[i] = 0;
     p.number_density[i] = 0;
+    p.compression[i] = 0;
   }
   return p;
 }

@@ -14,6 +14,7 @@
 #include "cpu/momentum_simd.hpp"
 #include "cpu/number_density_simd.hpp"
 #include "neighbour/bucket_grid.hpp"
+#include "physics/continuity_density.hpp"
 #include "physics/particle_update.hpp"
 #include "physics/smoothed_pressure.hpp"
 #include "physics/wall_pressure.hpp"
@@ -101,8 +102,12 @@ class CpuBackend final : public StepBackend {
     const ParticleView p = view();
     for_each_particle(p.n, [&](int i) { apply_collision(p, i, real(dt)); });
   }
-  void density_and_pressure() override {
+  void density_and_pressure(double dt) override {
     neighbour_pass(kDensity);
+    if (k_.continuity) {
+      const ParticleView p = view();
+      for_each_particle(p.n, [&](int i) { advance_compression(p, i, real(dt), k_); });
+    }
     if (k_.wall_extrapolation) extrapolate_wall_pressure();
   }
   void smooth_output_pressure() override {
@@ -265,7 +270,9 @@ void CpuBackend::neighbour_pass(Stage stage) {
   if (engine_->engine == Engine::kSimd) {
     switch (stage) {
       case kDensity:
-        return number_density_simd(params_.scheme, p, k_, g, soa_);
+        // The continuity model's pass is not vectorised: it runs on the scalar loop.
+        if (!k_.continuity) return number_density_simd(params_.scheme, p, k_, g, soa_);
+        break;
       case kViscosity:
         return viscosity_simd(params_.scheme, p, k_, g, momentum_soa_);
       case kCollision:
@@ -288,6 +295,7 @@ void CpuBackend::neighbour_pass(Stage stage) {
       case kCollision:
         return run_bucket_loop(CollisionTerm{p, k_}, g);
       case kDensity:
+        if (k_.continuity) return run_bucket_loop(ContinuityDensityTerm<W>{p, k_}, g);
         return run_bucket_loop(NumberDensityTerm<W>{p, k_}, g);
       case kMinPressure:
         return run_bucket_loop(MinPressureTerm{p, k_}, g);

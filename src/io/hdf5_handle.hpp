@@ -179,6 +179,12 @@ void read_dataset(hid_t file, const std::string& name, void* data, std::size_t c
   }
 }
 
+// Fields added after the first file layout: a file written before them lacks their
+// dataset and reads as zeros, which is their value where unused.
+inline bool added_later(const std::string& name) {
+  return name == "compression";
+}
+
 // Every particle dataset, each checked to describe the same N particles as position.
 inline ParticleSet read_particles(hid_t file) {
   const auto position = dataset_shape(file, "position");
@@ -188,6 +194,7 @@ inline ParticleSet read_particles(hid_t file) {
   p.resize(static_cast<std::size_t>(n));
   for_each_field(
       [&](const char* name, auto& a) {
+        if (added_later(name) && H5Lexists(file, name, H5P_DEFAULT) <= 0) return;  // zeros
         using L = FieldLayout<typename std::decay_t<decltype(a)>::value_type>;
         const std::vector<hsize_t> want =
             L::components == 1 ? std::vector<hsize_t>{n} : std::vector<hsize_t>{n, L::components};

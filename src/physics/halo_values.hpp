@@ -13,11 +13,11 @@ namespace mps {
 
 enum class HaloFields {
   kMotion,    // position and velocity: after the corrector, the prediction and the collision
-  kPressure,  // pressure and number density: after the density stage
+  kPressure,  // pressure, number density and compression: after the density stage
 };
 
 MPS_HD constexpr int halo_width(HaloFields f) {
-  return f == HaloFields::kMotion ? 6 : 2;
+  return f == HaloFields::kMotion ? 6 : 3;
 }
 
 MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
@@ -25,7 +25,7 @@ MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
     const Vec3 r = p.pos[i], u = p.vel[i];
     out[0] = r.x, out[1] = r.y, out[2] = r.z, out[3] = u.x, out[4] = u.y, out[5] = u.z;
   } else {
-    out[0] = p.pressure[i], out[1] = p.number_density[i];
+    out[0] = p.pressure[i], out[1] = p.number_density[i], out[2] = p.compression[i];
   }
 }
 
@@ -37,7 +37,7 @@ MPS_HD void unpack_halo(HaloFields f, const ParticleView& p, int i, const real* 
     p.vel[i] = {in[3], in[4], in[5]};
     if (p.pos4) p.pos4[i] = {in[0], in[1], in[2], real(p.type[i])};
   } else {
-    p.pressure[i] = in[0], p.number_density[i] = in[1];
+    p.pressure[i] = in[0], p.number_density[i] = in[1], p.compression[i] = in[2];
   }
 }
 

@@ -85,6 +85,15 @@ StageConstants make_stage_constants(const PhysicsParams& p) {
   k.shift_diffusion = real(p.shifting_coefficient * l0 * l0);
   k.shift_limit = real(p.shifting_limit * l0);
   k.surface_density = real(kSurfaceBeta * k.n0_density);
+  k.continuity = p.density_model == DensityModel::kContinuity;
+  k.divergence_scale = real(p.dim / double(k.n0_gradient));
+  // h = re / 2: the support radius of an SPH kernel is 2h (delta-SPH's delta h c).
+  const double h = 0.5 * p.re_laplacian * l0;
+  k.density_diffusion = real(p.density_diffusion * h * p.sound_speed * 2 * p.dim /
+                             (double(k.lambda0) * double(k.n0_laplacian)));
+  const double c2 = p.sound_speed * p.sound_speed;
+  k.hydrostatic_compression = {real(p.gravity[0] / c2), real(p.gravity[1] / c2),
+                               real(p.gravity[2] / c2)};
   return k;
 }
 

@@ -15,6 +15,7 @@ struct ParticleView {
   Vec3* accel = nullptr;  // scratch: per-particle result of a neighbour stage
   real* pressure = nullptr;
   real* number_density = nullptr;
+  real* compression = nullptr;   // physics.density_model = "continuity" only
   real* min_pressure = nullptr;  // the minimum gradient form only
   std::int8_t* type = nullptr;
   std::int16_t* body = nullptr;  // moving solids only (rigid_motion.hpp)
@@ -30,6 +31,7 @@ inline ParticleView host_view(ParticleSet& p) {
   v.vel = p.velocity.data();
   v.pressure = p.pressure.data();
   v.number_density = p.number_density.data();
+  v.compression = p.compression.data();
   v.type = p.type.data();
   v.body = p.body.data();
   v.n = static_cast<int>(p.size());

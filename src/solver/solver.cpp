@@ -82,7 +82,7 @@ void Solver::run_stages() {
     timed(kCollision, [&] { backend_->collision(dt_); });
     hook(StepHooks::kAfterCollision);
   }
-  timed(kDensity, [&] { backend_->density_and_pressure(); });
+  timed(kDensity, [&] { backend_->density_and_pressure(dt_); });
   hook(StepHooks::kAfterDensity);
   if (params_.gradient_form == GradientForm::kMinimum)
     timed(kMinPressure, [&] { backend_->min_pressure(); });
@@ -92,7 +92,7 @@ void Solver::run_stages() {
 
 void Solver::update_output_fields() {
   backend_->sort_by_bucket();
-  backend_->density_and_pressure();
+  backend_->density_and_pressure(0);
   if (params_.output_pressure == OutputPressure::kSmoothed) backend_->smooth_output_pressure();
 }
 

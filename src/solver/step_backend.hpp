@@ -41,7 +41,9 @@ class StepBackend {
   // Proc 2 to Proc 5 at the step's dt.
   virtual void viscosity_and_predict(double dt) = 0;
   virtual void collision(double dt) = 0;
-  virtual void density_and_pressure() = 0;
+  // dt: the step's, by which the continuity density model advances the compression (0:
+  // the pressures of the current state, for output).
+  virtual void density_and_pressure(double dt) = 0;
   virtual void min_pressure() = 0;
   virtual void gradient_and_correct(double dt) = 0;
   // Particle shifting after the corrector (physics.shifting; docs/physics.md section 10).

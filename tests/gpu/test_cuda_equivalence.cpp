@@ -346,6 +346,20 @@ void compare_runs(const std::string& name, int steps, double position_tol,
   const double front_gpu = (surge_front(pg, c.physics.l0) - c.wall_face_x) / a;
   std::cout << "  surge front Z: cpu " << front_cpu << " cuda " << front_gpu << "\n";
   EXPECT_NEAR(front_gpu, front_cpu, 0.01 * front_cpu);
+  if (c.physics.density_model != DensityModel::kContinuity) return;
+  // The compression's fluid mean: the state the continuity model integrates.
+  double mean_cpu = 0, mean_gpu = 0;
+  long fluid = 0;
+  for (std::size_t i = 0; i < pc.size(); ++i) {
+    if (pc.type[i] != kFluid) continue;
+    mean_cpu += pc.compression[i];
+    mean_gpu += pg.compression[where[pc.id[i]]];
+    ++fluid;
+  }
+  mean_cpu /= double(fluid), mean_gpu /= double(fluid);
+  std::cout << "  mean compression: cpu " << mean_cpu << " cuda " << mean_gpu << "\n";
+  EXPECT_GT(mean_cpu, 0);  // the column has compressed under its weight
+  EXPECT_NEAR(mean_gpu, mean_cpu, 0.02 * mean_cpu);
 }
 
 // Chaotic flows amplify float rounding: after a few hundred steps single particles may
@@ -364,6 +378,19 @@ TEST_F(CudaTest, DamBreakSmallRunWithCorrectedGradientMatchesCpu) {
   SolverOptions warp;  // the widest accumulator through the warp engine's shuffles
   warp.engine = "warp";
   compare_runs("dambreak_small.toml", 300, 0.5, kMatrix, warp);
+}
+// The continuity density model (physics/continuity_density.hpp): its pass through the
+// default list engine, the warp engine's shuffles (a three-sum accumulator) and the tile
+// engine, and the compression it integrates.
+TEST_F(CudaTest, DamBreakSmallRunWithContinuityDensityMatchesCpu) {
+  const std::vector<std::string> continuity{"physics.density_model=\"continuity\""};
+  compare_runs("dambreak_small.toml", 300, 0.5, continuity);
+  compare_runs("textbook_dambreak.toml", 300, 0.5, continuity);
+  for (const char* engine : {"warp", "tile"}) {
+    SolverOptions o;
+    o.engine = engine;
+    compare_runs("dambreak_small.toml", 300, 0.5, continuity, o);
+  }
 }
 TEST_F(CudaTest, DamBreakSmallRunWithShiftingMatchesCpu) {
   const std::vector<std::string> shifting{"physics.shifting=\"fickian\""};

@@ -36,7 +36,7 @@ class KeptHaloBackend final : public StepBackend {
   void move_solids(const RigidSteps& s) override { b_->move_solids(s); }
   void viscosity_and_predict(double dt) override { b_->viscosity_and_predict(dt); }
   void collision(double dt) override { b_->collision(dt); }
-  void density_and_pressure() override { b_->density_and_pressure(); }
+  void density_and_pressure(double dt) override { b_->density_and_pressure(dt); }
   void min_pressure() override { b_->min_pressure(); }
   void gradient_and_correct(double dt) override { b_->gradient_and_correct(dt); }
   void shift() override { b_->shift(); }
