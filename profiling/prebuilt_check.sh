@@ -18,7 +18,8 @@
 # on 2 and 4 ranks sharing the GPU, the halo through the whole host state ("state", the
 # earlier path) and slot by slot ("slots"); with SCALING=1 also the CPU's strong and
 # weak scaling over this host's cores (profiling/mpi_bench.sh).
-#   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, ENGINES,
+#   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, VSETS,
+#          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
 #          MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
 #          out, of: tests tts skins profile bench sanitize wavemaker)
 set -uo pipefail
@@ -134,10 +135,14 @@ if ! skip wavemaker; then  # the long GPU test (5 and 2.5 mm flumes), on its own
   echo "wave maker GPU test rc=$?"; grep -E "OK \]|FAILED|l0|gauge|theory" "$OUT/gtest_wavemaker.txt" | head -20
   el wavemaker
 fi
-if [ "${VT:-0}" -gt 0 ]; then
+if [ "${VT:-0}" -gt 0 ]; then  # VSETS: the runs' overrides, separated by ';'; VONLY: the checks
+  sets=()
+  IFS=';' read -ra vsets <<< "${VSETS:-physics.gradient_correction=\"matrix\"}"
+  for v in "${vsets[@]}"; do sets+=(--set "$v"); done
+  # shellcheck disable=SC2086
   timeout "$VT" env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
-    --only surge_front wall_pressure_2d surge_front_2d_reference --mpsflow "$B/mpsflow" \
-    --work "$B/validation/matrix" --set 'physics.gradient_correction="matrix"' > "$OUT/validate.txt" 2>&1
+    --only ${VONLY:-surge_front wall_pressure_2d surge_front_2d_reference} --mpsflow "$B/mpsflow" \
+    --work "$B/validation/${VNAME:-matrix}" "${sets[@]}" > "$OUT/validate.txt" 2>&1
   out_abs=$(cd "$OUT" && pwd)
   (cd "$B" && find validation -name 'snap_*.h5' -delete; tar czf "$out_abs/validation.tar.gz" validation)
   el validation

@@ -73,8 +73,8 @@ struct ContinuityDensityTerm {
     if (pair_within(r2, k.re_gradient))
       acc.divergence += dot(o.u - s.u, d) * gradient_weight<W>(r2, k.re_gradient);
     if (is_fluid(o.type) && pair_within(r2, k.re_laplacian))
-      acc.diffusion += (o.e - s.e - dot(k.hydrostatic_compression, d)) *
-                       W::laplacian(root(r2), k.re_laplacian);
+      acc.diffusion +=
+          (o.e - s.e - dot(k.hydrostatic_compression, d)) * W::laplacian(root(r2), k.re_laplacian);
   }
   MPS_HD void finish(int i, const Self& s, Acc acc) const {
     p.number_density[i] = acc.density;

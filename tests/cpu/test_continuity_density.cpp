@@ -81,7 +81,8 @@ TEST(ContinuityDensity, DivergenceOfALinearVelocityFieldIsItsTrace) {
   int checked = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (!t.interior(i)) continue;
-    EXPECT_NEAR(rate[i], expected, 1e-4 * std::abs(expected)) << "particle " << i << " at " << p.position[i].x << ", " << p.position[i].y;
+    EXPECT_NEAR(rate[i], expected, 1e-4 * std::abs(expected))
+        << "particle " << i << " at " << p.position[i].x << ", " << p.position[i].y;
     ++checked;
   }
   EXPECT_GT(checked, 500);
