@@ -13,6 +13,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "mpi_support.hpp"
 #include "physics/pair_terms.hpp"
@@ -79,14 +81,15 @@ std::unique_ptr<StepBackend> make_kept_halo_backend(const StepContext& context,
 }
 
 // dambreak_2d shrunk as in BisectionEquivalence (every cut through the water), wide buckets.
-Case kept_halo_case() {
-  return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
-                   {"tank.interior=[0.25,0.2]", "fluid.size=[0.1,0.15]", "time.bucket_skin=1.0"});
+Case kept_halo_case(std::vector<std::string> sets = {}) {
+  for (const char* s :
+       {"tank.interior=[0.25,0.2]", "fluid.size=[0.1,0.15]", "time.bucket_skin=1.0"})
+    sets.emplace_back(s);
+  return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml", sets);
 }
 
-TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
+void expect_kept_halo_matches_one_rank(const Case& c) {
   constexpr long kSteps = 400;
-  const Case c = kept_halo_case();
   const ParticleSet want = world_rank() == 0 ? run_single(c, kSteps) : ParticleSet{};
   const Decomposition d = decompose(DecompositionKind::kBisection, c, world_size());
   const BucketGrid grid(c.physics);
@@ -104,6 +107,18 @@ TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
   EXPECT_GE(sorts, kSteps);  // the CPU still sorted every step
   std::printf("%d ranks, halo rebuilt every %ld steps, %ld steps: largest difference %.3g l0\n",
               world_size(), kKeep, kSteps, diff.max_position / c.physics.l0);
+}
+
+TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
+  expect_kept_halo_matches_one_rank(kept_halo_case());
+}
+
+// The continuity density model's compression is state the halo must carry: a copy that
+// integrated its own from a neighbourhood cut at the rank's edge would drift from its
+// owner's within steps.
+TEST(KeptHalo, ContinuityDensityRanksMatchOneRank) {
+  expect_kept_halo_matches_one_rank(kept_halo_case(
+      {"physics.density_model=\"continuity\"", "physics.pressure_gradient=\"sum\""}));
 }
 
 }  // namespace
