@@ -48,7 +48,17 @@ if(MPS_ENABLE_OPENMP)
   endif()
 endif()
 
-# --- HDF5 (C API; serial is enough: ranks gather to one writer) ---------------------
+# --- HDF5 (C API) ----------------------------------------------------------------------
+# Serial HDF5 is enough: the ranks of a decomposed run gather their particles to rank 0,
+# which writes. With a parallel HDF5 (Debian: libhdf5-openmpi-dev, beside libhdf5-dev)
+# and MPI, every rank writes its own particles into the one snapshot file instead.
+# MPS_HDF5_PARALLEL: AUTO prefers a parallel HDF5 and uses it where found, ON requires
+# it, OFF keeps the serial library (and the gather) even where a parallel one exists.
+set(MPS_HDF5_PARALLEL AUTO CACHE STRING "Parallel HDF5 snapshots of decomposed runs: AUTO, ON or OFF")
+set_property(CACHE MPS_HDF5_PARALLEL PROPERTY STRINGS AUTO ON OFF)
+if(NOT DEFINED HDF5_PREFER_PARALLEL AND MPS_ENABLE_MPI AND NOT MPS_HDF5_PARALLEL STREQUAL "OFF")
+  set(HDF5_PREFER_PARALLEL TRUE)
+endif()
 find_package(HDF5 REQUIRED COMPONENTS C)
 
 # --- toml++ (case files): Debian's libtomlplusplus-dev, used header-only -------------
@@ -68,6 +78,16 @@ if(MPS_ENABLE_MPI)
   else()
     message(WARNING "mpsflow: MPI not found, multi-rank runs disabled (MPS_ENABLE_MPI)")
   endif()
+endif()
+
+# Parallel HDF5 output needs both MPI and a parallel library (HDF5_IS_PARALLEL).
+set(MPS_HAVE_PARALLEL_HDF5 OFF)
+if(MPS_HAVE_MPI AND HDF5_IS_PARALLEL AND NOT MPS_HDF5_PARALLEL STREQUAL "OFF")
+  set(MPS_HAVE_PARALLEL_HDF5 ON)
+elseif(MPS_HDF5_PARALLEL STREQUAL "ON")
+  message(FATAL_ERROR "mpsflow: MPS_HDF5_PARALLEL=ON needs MPI (MPI=${MPS_HAVE_MPI}) and a "
+                      "parallel HDF5 (found ${HDF5_C_INCLUDE_DIRS}, HDF5_IS_PARALLEL="
+                      "${HDF5_IS_PARALLEL}; Debian: apt-get install libhdf5-openmpi-dev)")
 endif()
 
 set(MPS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
@@ -106,6 +126,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID MATCH
 endif()
 if(MPS_DOUBLE)
   target_compile_definitions(mps_core PUBLIC MPS_DOUBLE)
+endif()
+if(MPS_HAVE_PARALLEL_HDF5)
+  # hdf5.h includes mpi.h; the case reader accepts output.parallel_hdf5 = true.
+  target_link_libraries(mps_core PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(mps_core PUBLIC MPS_HAVE_PARALLEL_HDF5)
 endif()
 if(MPS_HAVE_OPENMP)
   target_link_libraries(mps_core PUBLIC OpenMP::OpenMP_CXX)
@@ -180,4 +205,4 @@ if(MPS_ENABLE_TESTS)
 endif()
 
 message(STATUS "mpsflow: CUDA=${MPS_HAVE_CUDA} OpenMP=${MPS_HAVE_OPENMP} MPI=${MPS_HAVE_MPI} "
-               "double=${MPS_DOUBLE}")
+               "parallel HDF5=${MPS_HAVE_PARALLEL_HDF5} double=${MPS_DOUBLE}")

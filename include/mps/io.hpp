@@ -15,6 +15,11 @@ class IoError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// How the processes of a run share one file (src/io/file_share.hpp); nullptr: this
+// process alone writes every particle. With a share, every process calls the writers
+// below with its own particles (collective), and the file holds them all, in rank order.
+class FileShare;
+
 struct SnapshotInfo {
   double time = 0;
   long step = 0;
@@ -28,7 +33,9 @@ class SnapshotWriter {
  public:
   // dim: 2 or 3 (position is always N x 3; z = 0 in 2D). first_index: index of the next
   // snapshot (non-zero when a restarted run continues an existing output folder).
-  SnapshotWriter(std::string out_dir, int dim, int first_index = 0);
+  // share: kept by the caller while this writer lives; its root keeps the index.
+  SnapshotWriter(std::string out_dir, int dim, int first_index = 0,
+                 const FileShare* share = nullptr);
   // Returns the path of the file written.
   std::string write(const ParticleSet& particles, const SnapshotInfo& info);
   int count() const { return index_; }
@@ -38,6 +45,7 @@ class SnapshotWriter {
   std::string dir_;
   int dim_;
   int index_;
+  const FileShare& share_;
   struct Entry {
     std::string file;
     double time;
@@ -58,9 +66,10 @@ struct CheckpointState {
   std::string case_path;
 };
 
-// Full-precision state; written atomically (temporary name, then rename).
+// Full-precision state; written atomically (temporary name, then rename). With a share,
+// every process passes the same state and its own particles.
 void write_checkpoint(const std::string& path, const ParticleSet& particles,
-                      const CheckpointState& state);
+                      const CheckpointState& state, const FileShare* share = nullptr);
 // Throws IoError naming the file and the reason for missing, truncated or foreign files.
 void read_checkpoint(const std::string& path, ParticleSet& particles, CheckpointState& state);
 

@@ -160,6 +160,13 @@ struct ProbeSpec {
   Vec3d box_min = {-1e300, -1e300, -1e300}, box_max = {1e300, 1e300, 1e300};
 };
 
+// Whether this build writes the output of several ranks with parallel HDF5.
+#ifdef MPS_HAVE_PARALLEL_HDF5
+inline constexpr bool kHaveParallelHdf5 = true;
+#else
+inline constexpr bool kHaveParallelHdf5 = false;
+#endif
+
 struct RunParams {
   double end_time = 1.0;          // [s]
   double output_interval = 0.02;  // [s] of physical time between snapshots
@@ -170,6 +177,11 @@ struct RunParams {
   bool decomposition_given = false;  // the case (or --set) names it
   HaloPath halo = HaloPath::kSlots;
   bool halo_given = false;
+  // Decomposed runs: every rank writes its own particles into each snapshot and
+  // checkpoint (parallel HDF5) instead of gathering them to rank 0. True where the
+  // build has parallel HDF5; asking for it elsewhere is a case error.
+  bool parallel_hdf5 = kHaveParallelHdf5;
+  bool parallel_hdf5_given = false;
 };
 
 inline const char* to_string(Scheme s) {

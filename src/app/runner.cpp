@@ -23,6 +23,7 @@
 
 #include "app/probes.hpp"
 #include "app/world.hpp"
+#include "io/file_share.hpp"
 #include "mps/build_info.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
@@ -156,10 +157,13 @@ bool continues_folder(const RunOptions& opt, const fs::path& out) {
 }
 
 // Keeps the newest two checkpoints of the folder, including those of an earlier,
-// interrupted part of the run.
+// interrupted part of the run. share: the ranks write each file together (collective);
+// its root keeps the folder.
 class CheckpointKeeper {
  public:
-  explicit CheckpointKeeper(fs::path dir) : dir_(std::move(dir)) {
+  CheckpointKeeper(fs::path dir, const FileShare* share)
+      : dir_(std::move(dir)), share_(share), root_(share == nullptr || share->root()) {
+    if (!root_) return;
     for (const auto& e : fs::directory_iterator(dir_)) {
       const std::string name = e.path().filename().string();
       if (name.rfind("checkpoint_", 0) == 0 && e.path().extension() == ".h5")
@@ -171,7 +175,8 @@ class CheckpointKeeper {
     char name[64];
     std::snprintf(name, sizeof name, "checkpoint_%010ld.h5", st.step);
     const fs::path path = dir_ / name;
-    write_checkpoint(path.string(), p, st);
+    write_checkpoint(path.string(), p, st, share_);
+    if (!root_) return;
     if (std::find(kept_.begin(), kept_.end(), path) == kept_.end()) {
       kept_.insert(std::upper_bound(kept_.begin(), kept_.end(), path), path);
     }
@@ -183,6 +188,8 @@ class CheckpointKeeper {
 
  private:
   fs::path dir_;
+  const FileShare* share_;
+  bool root_;
   std::vector<fs::path> kept_;
 };
 
@@ -480,11 +487,14 @@ bool agree(World& w, const std::string& error) {
 }
 
 // The stepping loop with its output schedule, checkpoints, fault check and signals,
-// the same on one rank and on many: every output is gathered to rank 0, which writes.
+// the same on one rank and on many: every output is gathered to rank 0, which writes,
+// or with a share (parallel HDF5) every rank writes its own particles of the snapshots
+// and checkpoints; probes and fault reports are gathered either way.
 class Run {
  public:
   Run(const RunOptions& opt, const Case& c, Solver& s, Partition& part, World& w,
-      const fs::path& out, RunState rs, Clock::time_point start)
+      const fs::path& out, RunState rs, Clock::time_point start,
+      std::shared_ptr<const FileShare> share)
       : start_(start),
         opt_(opt),
         c_(c),
@@ -493,11 +503,14 @@ class Run {
         w_(w),
         out_(out),
         rs_(rs),
+        share_(std::move(share)),
         progress_(opt.quiet || !w.root(), c.run.end_time, opt.max_steps, w.size() == 1) {
+    if (!writes()) return;
+    writer_ =
+        std::make_unique<SnapshotWriter>(out.string(), c.physics.dim, rs.snapshots, share_.get());
+    checkpoints_ = std::make_unique<CheckpointKeeper>(out, share_.get());
     if (!w_.root()) return;
-    writer_ = std::make_unique<SnapshotWriter>(out.string(), c.physics.dim, rs.snapshots);
-    checkpoints_ = std::make_unique<CheckpointKeeper>(out);
-    background_ = std::make_unique<BackgroundWriter>(*writer_);
+    if (!share_) background_ = std::make_unique<BackgroundWriter>(*writer_);
     if (!c.run.probes.empty())
       probes_ = std::make_unique<ProbeRecorder>((out / "probes.csv").string(), c.run.probes,
                                                 c.physics, !opt.restart.empty());
@@ -566,19 +579,13 @@ class Run {
     Clock::time_point t0_;
   };
 
-  // Collective: queues the snapshot on rank 0's writer thread; 0, or 2 on every rank
-  // when rank 0 could not write the previous snapshot.
+  // Whether this rank writes snapshots and checkpoints: rank 0, or every rank with a share.
+  bool writes() const { return w_.root() || share_ != nullptr; }
+  // Collective: the snapshot of this step; 0, or 2 on every rank when it (or, gathered,
+  // the previous one) could not be written.
   int snapshot() {
     const OutputTimer timer(*this);
-    const ParticleSet& all = gathered();
-    std::string error;
-    if (w_.root()) {
-      error = background_->wait();
-      last_output_ = std::make_shared<const ParticleSet>(all);
-      const auto done = [this] { times_.to_last_output = seconds_since(start_); };
-      if (error.empty())
-        background_->write(last_output_, {s_.time(), s_.step_count(), s_.dt()}, done);
-    }
+    const std::string error = share_ ? write_shared_snapshot() : queue_gathered_snapshot();
     if (!agree(w_, error)) {
       outcome_ = "error: " + error;
       return 2;
@@ -586,15 +593,48 @@ class Run {
     ++rs_.snapshots;
     return 0;
   }
+  // Gathered: queues the snapshot on rank 0's writer thread; the previous one's error.
+  std::string queue_gathered_snapshot() {
+    const ParticleSet& all = gathered();
+    if (!w_.root()) return "";
+    const std::string error = background_->wait();
+    last_output_ = std::make_shared<const ParticleSet>(all);
+    const auto done = [this] { times_.to_last_output = seconds_since(start_); };
+    if (error.empty())
+      background_->write(last_output_, {s_.time(), s_.step_count(), s_.dt()}, done);
+    return error;
+  }
+  // Shared: every rank writes its particles now, on this thread (MPI_THREAD_FUNNELED:
+  // the MPI-IO calls of parallel HDF5 may not run on a writer thread).
+  std::string write_shared_snapshot() {
+    last_output_ = std::make_shared<const ParticleSet>(owned());
+    const std::string error = attempt([&] {
+      writer_->write(*last_output_, {s_.time(), s_.step_count(), s_.dt()});
+    });
+    if (error.empty()) times_.to_last_output = seconds_since(start_);
+    return error;
+  }
+  // Collective: this rank's particles at the current step, with fresh output fields,
+  // made once per step however many outputs read them.
+  const ParticleSet& owned() {
+    if (owned_step_ != s_.step_count()) {
+      owned_ = &part_.owned_output(s_);
+      owned_step_ = s_.step_count();
+    }
+    return *owned_;
+  }
   // Collective: every particle on rank 0 at the current step, gathered once per step
   // however many outputs (snapshot, probes, checkpoint, fault) read it.
   const ParticleSet& gathered() {
     if (gathered_step_ != s_.step_count()) {
-      gathered_ = &part_.gather_output(s_);
+      gathered_ = &part_.gather(owned());
       gathered_step_ = s_.step_count();
     }
     return *gathered_;
   }
+  // What this rank writes into a snapshot or checkpoint: its own particles with a
+  // share, all of them (on rank 0) without.
+  const ParticleSet& to_write() { return share_ ? owned() : gathered(); }
   // Collective, when the probes are due: rank 0 samples them on every particle.
   void sample_probes(double eps) {
     if (c_.run.probes.empty() || s_.time() < next_probe_ - eps) return;
@@ -604,16 +644,17 @@ class Run {
   }
   // Collective: waits for the last snapshot on disk; 2 on every rank when it failed.
   int finish_output(int code) {
-    const std::string error = w_.root() ? background_->wait() : "";
+    const std::string error = background_ ? background_->wait() : "";
     if (!agree(w_, error) && code == 0) {
       outcome_ = "error: " + error;
       return 2;
     }
     return code;
   }
-  // The state of the last snapshot or checkpoint, written as last_good.h5 on a fault.
+  // The state of the last snapshot or checkpoint, written as last_good.h5 on a fault
+  // (this rank's part of it with a share).
   void remember_good(std::shared_ptr<const ParticleSet> all) {
-    if (!w_.root() || all == nullptr) return;
+    if (!writes() || all == nullptr) return;
     good_particles_ = std::move(all);
     good_state_ = make_checkpoint_state(s_, c_, rs_);
   }
@@ -621,15 +662,15 @@ class Run {
   // lists on every backend, as a restart from this file does, so both continue alike.
   int checkpoint() {
     const OutputTimer timer(*this);
-    const ParticleSet& all = gathered();
+    const ParticleSet& mine = to_write();
     std::string error;
-    if (w_.root())
-      error = attempt([&] { checkpoints_->write(all, make_checkpoint_state(s_, c_, rs_)); });
+    if (writes())
+      error = attempt([&] { checkpoints_->write(mine, make_checkpoint_state(s_, c_, rs_)); });
     if (!agree(w_, error)) {
       outcome_ = "error: " + error;
       return 2;
     }
-    if (w_.root()) remember_good(std::make_shared<const ParticleSet>(all));
+    if (writes()) remember_good(std::make_shared<const ParticleSet>(mine));
     s_.request_rebuild();
     last_checkpoint_ = Clock::now();
     checkpoint_step_ = s_.step_count();
@@ -660,9 +701,10 @@ class Run {
     const ParticleSet& now = gathered();
     const std::string why = describe_fault(now, s_, speed);
     outcome_ = "fault: " + why;
-    if (!w_.root()) return 3;
+    if (!writes()) return 3;
     const fs::path path = out_ / "last_good.h5";
-    write_checkpoint(path.string(), *good_particles_, good_state_);
+    write_checkpoint(path.string(), *good_particles_, good_state_, share_.get());
+    if (!w_.root()) return 3;
     std::cerr << "\nmpsflow: error: " << why << "\nlast good state (step " << good_state_.step
               << ", t = " << good_state_.time << " s) written to " << path.string()
               << "; continue with: mpsflow run --restart " << path.string() << " --set ...\n";
@@ -682,18 +724,21 @@ class Run {
   World& w_;
   fs::path out_;
   RunState rs_;
-  std::unique_ptr<SnapshotWriter> writer_;         // rank 0
-  std::unique_ptr<CheckpointKeeper> checkpoints_;  // rank 0
+  std::shared_ptr<const FileShare> share_;         // nullptr: gathered to rank 0
+  std::unique_ptr<SnapshotWriter> writer_;         // writes()
+  std::unique_ptr<CheckpointKeeper> checkpoints_;  // writes()
   Progress progress_;
   Clock::time_point last_checkpoint_ = Clock::now();
   long checkpoint_step_ = -1;
-  std::unique_ptr<BackgroundWriter> background_;  // rank 0
+  std::unique_ptr<BackgroundWriter> background_;  // rank 0, gathered
   std::unique_ptr<ProbeRecorder> probes_;         // rank 0
-  const ParticleSet* gathered_ = nullptr;         // gathered() at gathered_step_
+  const ParticleSet* owned_ = nullptr;            // owned() at owned_step_
+  long owned_step_ = -1;
+  const ParticleSet* gathered_ = nullptr;  // gathered() at gathered_step_
   long gathered_step_ = -1;
   double next_probe_ = 0;
   std::shared_ptr<const ParticleSet> last_output_;     // what the last snapshot wrote
-  std::shared_ptr<const ParticleSet> good_particles_;  // rank 0
+  std::shared_ptr<const ParticleSet> good_particles_;  // writes()
   CheckpointState good_state_;
   std::string outcome_ = "finished";
   std::vector<std::string> rebalances_;
@@ -726,10 +771,25 @@ std::string ranks_text(const World& w, const RunParams& run, const std::string& 
       unused.append("ranks     1: parallel.halo = \"")
           .append(to_string(run.halo))
           .append("\" has no effect on one rank\n");
+    if (run.parallel_hdf5_given)
+      unused.append("ranks     1: output.parallel_hdf5 = ")
+          .append(run.parallel_hdf5 ? "true" : "false")
+          .append(" has no effect on one rank\n");
     return unused;
   }
   return "ranks     " + std::to_string(w.size()) + " x " + std::to_string(omp_threads()) +
          " threads\nparts     " + parts + "\n";
+}
+
+// Which path the snapshots and checkpoints of several ranks take.
+std::string output_path_text(const World& w, bool shared) {
+  if (w.size() == 1) return "";
+  if (shared)
+    return "snapshots parallel HDF5, " + std::to_string(w.size()) +
+           " ranks (each writes its own particles into one file, collective MPI-IO)\n";
+  return std::string("snapshots gathered to rank 0 (") +
+         (kHaveParallelHdf5 ? "output.parallel_hdf5 = false" : "this build's HDF5 is serial") +
+         ")\n";
 }
 
 }  // namespace
@@ -765,9 +825,14 @@ int run_case(const RunOptions& opt, World& w) {
     return 2;
   Solver& s = *solver;
   part->attach(s);
-  const std::string head = run_summary(c, in.particles, s) +
-                           ranks_text(w, c.run, part->describe(s)) + "backend   " +
-                           s.backend_name() + "\n";
+  std::shared_ptr<const FileShare> share;
+  if (!agree(w, attempt([&] {
+               if (c.run.parallel_hdf5) share = w.file_share();
+             })))
+    return 2;
+  const std::string head =
+      run_summary(c, in.particles, s) + ranks_text(w, c.run, part->describe(s)) +
+      output_path_text(w, share != nullptr) + "backend   " + s.backend_name() + "\n";
   if (w.root()) {
     if (!opt.quiet) std::cout << head << std::flush;
     write_log_head(out, in.restart,
@@ -785,7 +850,7 @@ int run_case(const RunOptions& opt, World& w) {
   std::unique_ptr<Run> run;
   const std::string error = attempt([&] {
     const long rebuilds_before = s.rebuild_count();
-    run = std::make_unique<Run>(opt, c, s, *part, w, out, rs, run_start);
+    run = std::make_unique<Run>(opt, c, s, *part, w, out, rs, run_start, share);
     code = run->run(!in.restart, in.particles);
     r.times = std::move(run->times());
     r.times.rebuilds = s.rebuild_count() - rebuilds_before;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mps/case.hpp"
+#include "mps/io.hpp"
 #include "mps/solver.hpp"
 
 namespace mps {
@@ -23,9 +24,13 @@ class Partition {
   // Collective, between steps: what the next step needs that is not done inside it
   // (re-balancing); returns a line for the log when something changed.
   virtual std::string between_steps(Solver& solver) = 0;
-  // Collective: every particle on rank 0 (in the solver's order on one rank, by id on
-  // several), with fresh number densities and pressures; empty on the other ranks.
-  virtual const ParticleSet& gather_output(Solver& solver) = 0;
+  // Collective: the particles this rank owns (no halo copies), with fresh number
+  // densities and pressures.
+  virtual const ParticleSet& owned_output(Solver& solver) = 0;
+  // Collective: every rank's owned_output on rank 0 (in the solver's order on one rank,
+  // by id on several); empty on the other ranks.
+  virtual const ParticleSet& gather(const ParticleSet& owned) = 0;
+  const ParticleSet& gather_output(Solver& solver) { return gather(owned_output(solver)); }
   // "x columns [0,12) 3400 ...", "boxes [0,35)x[0,14) 5210 ..." or "" on one rank.
   virtual std::string describe(Solver& solver) = 0;
   // Seconds spent exchanging data since the start.
@@ -48,6 +53,9 @@ class World {
   // no use for it).
   virtual std::unique_ptr<Partition> partition(const PhysicsParams& physics, const RunParams& run,
                                                const ParticleSet& all);
+  // How the ranks write one output file together where the HDF5 library can (parallel
+  // HDF5, several ranks); nullptr: rank 0 writes what gather() brings it.
+  virtual std::shared_ptr<const FileShare> file_share() { return nullptr; }
 };
 
 // One rank: every particle, no exchange.
@@ -56,10 +64,11 @@ class WholePartition final : public Partition {
   ParticleSet local_particles(const ParticleSet& all) override { return all; }
   void attach(Solver&) override {}
   std::string between_steps(Solver&) override { return ""; }
-  const ParticleSet& gather_output(Solver& solver) override {
+  const ParticleSet& owned_output(Solver& solver) override {
     solver.update_output_fields();
     return solver.host_particles();
   }
+  const ParticleSet& gather(const ParticleSet& owned) override { return owned; }
   std::string describe(Solver&) override { return ""; }
   double exchange_seconds() const override { return 0; }
 };

@@ -63,7 +63,7 @@ const std::vector<SectionSchema>& schema() {
         "wall_pressure", "restitution", "collision", "collision_distance", "shifting",
         "shifting_coefficient", "shifting_limit"}},
       {"time", {"end", "dt", "cfl", "acoustic", "dt_max", "bucket_skin"}},
-      {"output", {"interval", "probe_interval", "pressure"}},
+      {"output", {"interval", "probe_interval", "pressure", "parallel_hdf5"}},
       {"tank", {"interior", "wall_layers", "dummy_layers", "piston"}},
       {"fluid", {"origin", "size", "velocity"}},
       {"domain", {"min", "max"}},
@@ -318,6 +318,18 @@ OutputPressure read_output_pressure(const CaseReader& r) {
                      {{"raw", OutputPressure::kRaw}, {"smoothed", OutputPressure::kSmoothed}});
 }
 
+// [output] parallel_hdf5: never ignored; true needs a build with parallel HDF5.
+void read_parallel_hdf5(const CaseReader& r, RunParams& run) {
+  const Key key{"output", "parallel_hdf5"};
+  run.parallel_hdf5_given = r.find(key) != nullptr;
+  run.parallel_hdf5 = r.boolean(key, kHaveParallelHdf5);
+  if (run.parallel_hdf5 && !kHaveParallelHdf5)
+    r.fail(key, *r.find(key),
+           "this build's HDF5 is serial (or MPI is off), so the ranks gather snapshots to rank "
+           "0; parallel HDF5 needs MPI and a parallel HDF5 library (Debian: libhdf5-openmpi-dev, "
+           "configure with -DMPS_HDF5_PARALLEL=ON), or leave the key out");
+}
+
 // [particles] initial_pressure: "zero" (the lattice as generated, n = n0) or
 // "hydrostatic" (each fluid column compressed to rho g h, hydrostatic_start.hpp).
 bool read_hydrostatic_start(const CaseReader& r) {
@@ -400,6 +412,7 @@ void read_time(const CaseReader& r, PhysicsParams& p, RunParams& run) {
   run.output_interval = r.number({"output", "interval"}, kPositive, 0.02);
   run.probe_interval = r.number({"output", "probe_interval"}, kPositive, run.output_interval / 10);
   p.output_pressure = read_output_pressure(r);
+  read_parallel_hdf5(r, run);
 }
 
 // A pressure probe's point (position) or wall segment (from, to).

@@ -16,6 +16,7 @@ bool ends_with(const std::string& s, const std::string& tail) {
 
 ParticleSet read_hdf5(const std::string& path) {
   try {
+    const auto lock = h5::lock_library();
     h5::silence_errors();
     const h5::Handle file = h5::open_file(path);
     return h5::read_particles(file.get());

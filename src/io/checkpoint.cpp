@@ -4,6 +4,7 @@
 #include <utility>
 #include <vector>
 
+#include "file_share.hpp"
 #include "hdf5_handle.hpp"
 #include "mps/io.hpp"
 
@@ -18,8 +19,10 @@ std::string where(const std::string& path) {
   return "checkpoint '" + path + "': ";
 }
 
-void write_string(hid_t file, const std::string& name, const std::string& text) {
-  h5::write_dataset<char>(file, name, text.data(), text.size());
+void write_string(hid_t file, const std::string& name, const std::string& text,
+                  const FileShare& share) {
+  h5::write_dataset<char>(file, name, text.data(), share.root_rows(text.size()), 0,
+                          share.transfer());
 }
 
 std::string read_string(hid_t file, const std::string& name) {
@@ -30,7 +33,7 @@ std::string read_string(hid_t file, const std::string& name) {
   return text;
 }
 
-void write_state(hid_t f, const CheckpointState& s) {
+void write_state(hid_t f, const CheckpointState& s, const FileShare& share) {
   h5::write_attribute<int>(f, "mpsflow_checkpoint", kFormatVersion);
   h5::write_attribute<int>(f, "real_bytes", static_cast<int>(sizeof(real)));
   h5::write_attribute<std::int64_t>(f, "step", s.step);
@@ -42,8 +45,8 @@ void write_state(hid_t f, const CheckpointState& s) {
   h5::write_attribute<double>(f, "n0_gradient", s.n0_gradient);
   h5::write_attribute<double>(f, "n0_laplacian", s.n0_laplacian);
   h5::write_attribute<double>(f, "lambda0", s.lambda0);
-  write_string(f, "case_text", s.case_text);
-  write_string(f, "case_path", s.case_path);
+  write_string(f, "case_text", s.case_text, share);
+  write_string(f, "case_path", s.case_path, share);
 }
 
 // The marker and real size come first: a foreign file or another build's checkpoint
@@ -80,22 +83,27 @@ CheckpointState read_state(hid_t f) {
 }  // namespace
 
 void write_checkpoint(const std::string& path, const ParticleSet& particles,
-                      const CheckpointState& state) {
+                      const CheckpointState& state, const FileShare* shared) {
+  const auto lock = h5::lock_library();
   h5::silence_errors();
+  const FileShare& share = shared ? *shared : alone();
   const std::string tmp = path + ".tmp";
+  const h5::Rows rows = share.rows(particles.size());
   try {
-    h5::Handle file = h5::create_file(tmp);
-    write_state(file.get(), state);
-    h5::write_particles(file.get(), particles);
+    h5::Handle file = share.create(tmp);
+    write_state(file.get(), state, share);
+    h5::write_particles(file.get(), particles, rows, share.transfer());
     file.close("the file");
-    h5::commit_file(tmp, path);
+    share.all_closed();
+    if (share.root()) h5::commit_file(tmp, path);
   } catch (const IoError& e) {
-    h5::discard_file(tmp);
+    if (share.root()) h5::discard_file(tmp);
     throw IoError(where(path) + e.what());
   }
 }
 
 void read_checkpoint(const std::string& path, ParticleSet& particles, CheckpointState& state) {
+  const auto lock = h5::lock_library();
   h5::silence_errors();
   try {
     const h5::Handle file = h5::open_file(path);

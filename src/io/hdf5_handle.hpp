@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <mutex>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -54,6 +55,14 @@ class Handle {
   Closer closer_ = nullptr;
 };
 
+// HDF5 calls from several threads (a run's snapshot thread and its main thread) take
+// turns under this lock: a parallel HDF5 library is not thread-safe (Debian's serial one
+// is, and locks inside). Every entry point of src/io holds it while it calls HDF5.
+inline std::unique_lock<std::mutex> lock_library() {
+  static std::mutex library;
+  return std::unique_lock<std::mutex>(library);
+}
+
 // HDF5 prints its own error stack by default; users should see only our messages.
 inline void silence_errors() {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
@@ -95,8 +104,9 @@ inline Handle checked(hid_t id, Handle::Closer closer, const std::string& what) 
   return Handle(id, closer);
 }
 
-inline Handle create_file(const std::string& path) {
-  return checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+// access: the file access properties (MPI-IO where several processes share the file).
+inline Handle create_file(const std::string& path, hid_t access = H5P_DEFAULT) {
+  return checked(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access), H5Fclose,
                  "cannot create the file");
 }
 
@@ -107,22 +117,52 @@ inline Handle open_file(const std::string& path) {
                  "cannot open the file (truncated or damaged)");
 }
 
-// Writes a rows x cols array (cols == 0: a 1-D array of rows) from contiguous memory.
+// The rows of a dataset one process writes: [offset, offset + count) of total. A file
+// written by one process: all of them.
+struct Rows {
+  hsize_t offset = 0, count = 0, total = 0;
+  static Rows all(std::size_t n) { return {0, n, n}; }
+};
+
+// Writes this process's rows of a total x cols array (cols == 0: a 1-D array) from
+// contiguous memory. transfer: the transfer properties (collective where several
+// processes share the file: then every one of them calls this, with or without rows).
+template <class T>
+void write_dataset(hid_t file, const std::string& name, const void* data, Rows rows,
+                   std::size_t cols = 0, hid_t transfer = H5P_DEFAULT) {
+  const int rank = cols == 0 ? 1 : 2;
+  const hsize_t dims[2] = {rows.total, cols}, start[2] = {rows.offset, 0},
+                count[2] = {rows.count, cols};
+  const Handle space =
+      checked(H5Screate_simple(rank, dims, nullptr), H5Sclose, "cannot create space for " + name);
+  const Handle mine =
+      checked(H5Screate_simple(rank, count, nullptr), H5Sclose, "cannot create space for " + name);
+  // Every byte is written: no fill pass first (which a parallel file would do, collectively).
+  const Handle creation =
+      checked(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "cannot create properties for " + name);
+  if (H5Pset_fill_time(creation.get(), H5D_FILL_TIME_NEVER) < 0)
+    throw IoError("cannot set the fill time of " + name);
+  const Handle set = checked(H5Dcreate2(file, name.c_str(), native_type<T>(), space.get(),
+                                        H5P_DEFAULT, creation.get(), H5P_DEFAULT),
+                             H5Dclose, "cannot create dataset " + name);
+  const bool empty = rows.count * (cols == 0 ? 1 : cols) == 0;
+  const bool selected =
+      empty ? H5Sselect_none(space.get()) >= 0 && H5Sselect_none(mine.get()) >= 0
+            : H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) >= 0;
+  if (!selected) throw IoError("cannot select the rows of " + name);
+  // An empty selection reads no byte, but HDF5 wants a buffer all the same.
+  static const char nothing = 0;
+  if (H5Dwrite(set.get(), native_type<T>(), mine.get(), space.get(), transfer,
+               empty ? &nothing : data) < 0) {
+    throw IoError("cannot write dataset " + name);
+  }
+}
+
+// One process writing a whole rows x cols array.
 template <class T>
 void write_dataset(hid_t file, const std::string& name, const void* data, std::size_t rows,
                    std::size_t cols = 0) {
-  const hsize_t dims[2] = {rows, cols};
-  const int rank = cols == 0 ? 1 : 2;
-  const Handle space =
-      checked(H5Screate_simple(rank, dims, nullptr), H5Sclose, "cannot create space for " + name);
-  const Handle set = checked(H5Dcreate2(file, name.c_str(), native_type<T>(), space.get(),
-                                        H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                             H5Dclose, "cannot create dataset " + name);
-  // An empty selection needs no buffer; skipping avoids passing a null pointer.
-  if (rows * (cols == 0 ? 1 : cols) == 0) return;
-  if (H5Dwrite(set.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
-    throw IoError("cannot write dataset " + name);
-  }
+  write_dataset<T>(file, name, data, Rows::all(rows), cols);
 }
 
 // How a field's element is stored: a Vec3 as three reals (an N x 3 table), anything
@@ -139,16 +179,23 @@ struct FieldLayout<Vec3> {
 };
 static_assert(sizeof(Vec3) == 3 * sizeof(real), "Vec3 must be three packed reals");
 
-// The particle datasets shared by snapshots and checkpoints: one per field, named after it.
-inline void write_particles(hid_t file, const ParticleSet& p) {
+// The particle datasets shared by snapshots and checkpoints: one per field, named after
+// it. rows: where p's particles go (rows.count == p.size()).
+inline void write_particles(hid_t file, const ParticleSet& p, Rows rows,
+                            hid_t transfer = H5P_DEFAULT) {
   if (!p.consistent()) throw IoError("particle arrays have different lengths");
+  if (rows.count != p.size()) throw IoError("particle rows do not match the particles");
   for_each_field(
       [&](const char* name, const auto& a) {
         using L = FieldLayout<typename std::decay_t<decltype(a)>::value_type>;
-        write_dataset<typename L::Element>(file, name, a.data(), a.size(),
-                                           L::components == 1 ? 0 : L::components);
+        write_dataset<typename L::Element>(file, name, a.data(), rows,
+                                           L::components == 1 ? 0 : L::components, transfer);
       },
       p);
+}
+
+inline void write_particles(hid_t file, const ParticleSet& p) {
+  write_particles(file, p, Rows::all(p.size()));
 }
 
 inline Handle open_dataset(hid_t file, const std::string& name) {

@@ -7,6 +7,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "file_share.hpp"
 #include "hdf5_handle.hpp"
 #include "mps/io.hpp"
 
@@ -21,16 +22,17 @@ std::string snapshot_name(int index) {
   return name;
 }
 
-void write_snapshot_file(const std::string& path, const ParticleSet& p, const SnapshotInfo& info,
-                         int dim) {
-  h5::Handle file = h5::create_file(path);
+void write_snapshot_file(const std::string& path, const ParticleSet& p, h5::Rows rows,
+                         const SnapshotInfo& info, int dim, const FileShare& share) {
+  h5::Handle file = share.create(path);
   const hid_t f = file.get();
-  h5::write_particles(f, p);
+  h5::write_particles(f, p, rows, share.transfer());
   h5::write_attribute<double>(f, "time", info.time);
   h5::write_attribute<std::int64_t>(f, "step", info.step);
   h5::write_attribute<double>(f, "dt", info.dt);
   h5::write_attribute<int>(f, "dim", dim);
   file.close("the file");
+  share.all_closed();
 }
 
 std::string format_time(double t) {
@@ -95,9 +97,12 @@ void grid(std::ostream& out, const std::string& file, double time, std::size_t n
 
 }  // namespace
 
-SnapshotWriter::SnapshotWriter(std::string out_dir, int dim, int first_index)
-    : dir_(std::move(out_dir)), dim_(dim), index_(first_index) {
+SnapshotWriter::SnapshotWriter(std::string out_dir, int dim, int first_index,
+                               const FileShare* share)
+    : dir_(std::move(out_dir)), dim_(dim), index_(first_index), share_(share ? *share : alone()) {
+  const auto lock = h5::lock_library();
   h5::silence_errors();
+  if (!share_.root()) return;  // the root makes the folder and keeps the index
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec) throw IoError("output folder '" + dir_ + "': " + ec.message());
@@ -123,15 +128,19 @@ std::string SnapshotWriter::write(const ParticleSet& particles, const SnapshotIn
   const std::string file = snapshot_name(index_);
   const std::string path = (fs::path(dir_) / file).string();
   const std::string tmp = path + ".tmp";
+  const h5::Rows rows = share_.rows(particles.size());
+  auto lock = h5::lock_library();
   try {
-    write_snapshot_file(tmp, particles, info, dim_);
-    h5::commit_file(tmp, path);
+    write_snapshot_file(tmp, particles, rows, info, dim_, share_);
+    if (share_.root()) h5::commit_file(tmp, path);
   } catch (const IoError& e) {
-    h5::discard_file(tmp);
+    if (share_.root()) h5::discard_file(tmp);
     throw IoError("snapshot '" + path + "': " + e.what());
   }
-  entries_.push_back({file, info.time, particles.size()});
+  lock.unlock();
   ++index_;
+  if (!share_.root()) return path;
+  entries_.push_back({file, info.time, static_cast<std::size_t>(rows.total)});
   write_xdmf();
   return path;
 }

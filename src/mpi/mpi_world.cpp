@@ -6,11 +6,13 @@
 #endif
 
 #include <algorithm>
+#include <numeric>
 #include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "mpi/gather.hpp"
+#include "mpi/parallel_hdf5.hpp"
 #include "mpi/rank_solver.hpp"
 #include "neighbour/bucket_grid.hpp"
 
@@ -41,9 +43,17 @@ class BoxPartition final : public Partition {
     for (std::int64_t id : all.id) ids = std::max(ids, id + 1);
     id_count_ = ids;
   }
+  // In id order whatever the order of `all`: a restart from a checkpoint written in
+  // parallel (rank blocks) starts as one from a gathered checkpoint (sorted by id).
   ParticleSet local_particles(const ParticleSet& all) override {
     MPI_Comm_rank(comm_, &rank_);
-    return slab_particles(all, d_, grid_.geometry(), rank_);
+    ParticleSet mine = slab_particles(all, d_, grid_.geometry(), rank_);
+    std::vector<std::size_t> order(mine.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return mine.id[a] < mine.id[b]; });
+    mine.reorder(order);
+    return mine;
   }
   void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s, halo_); }
   std::string between_steps(Solver& s) override {
@@ -54,10 +64,14 @@ class BoxPartition final : public Partition {
     return "step " + std::to_string(s.step_count()) + ": " +
            exchange_->decomposition().describe(work);
   }
-  const ParticleSet& gather_output(Solver& s) override {
+  const ParticleSet& owned_output(Solver& s) override {
     exchange_->at(StepHooks::kStepBegin, s);  // current halo positions: full neighbourhoods
     s.update_output_fields();
-    gathered_ = gather_particles(comm_, exchange_->owned(s));
+    owned_ = exchange_->owned(s);
+    return owned_;
+  }
+  const ParticleSet& gather(const ParticleSet& owned) override {
+    gathered_ = gather_particles(comm_, owned);
     return gathered_;
   }
   std::string describe(Solver& s) override {
@@ -82,7 +96,7 @@ class BoxPartition final : public Partition {
   int rank_ = 0;
   std::int64_t id_count_ = 0;
   std::unique_ptr<HaloExchange> exchange_;
-  ParticleSet gathered_;
+  ParticleSet owned_, gathered_;
 };
 
 }  // namespace
@@ -105,6 +119,13 @@ void MpiWorld::max(std::vector<double>& values) {
 long MpiWorld::sum(long value) {
   MPI_Allreduce(MPI_IN_PLACE, &value, 1, MPI_LONG, MPI_SUM, comm_);
   return value;
+}
+
+std::shared_ptr<const FileShare> MpiWorld::file_share() {
+#ifdef MPS_HAVE_PARALLEL_HDF5
+  if (size_ > 1) return std::make_shared<ParallelFileShare>(comm_);
+#endif
+  return nullptr;
 }
 
 std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics, const RunParams& run,

@@ -25,6 +25,7 @@ class MpiWorld final : public World {
   long sum(long value) override;
   std::unique_ptr<Partition> partition(const PhysicsParams& physics, const RunParams& run,
                                        const ParticleSet& all) override;
+  std::shared_ptr<const FileShare> file_share() override;
 
  private:
   MPI_Comm comm_;

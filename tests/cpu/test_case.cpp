@@ -228,6 +228,27 @@ TEST(CaseFiles, ParallelDecompositionDefaultsToBisection) {
                      "must be \"bisection\" or \"slabs\" (got \"cubes\")"});
 }
 
+// output.parallel_hdf5 defaults to what the build can do and is never silently ignored:
+// asking for it on a build with serial HDF5 names the line, the key and why.
+TEST(CaseFiles, ParallelHdf5DefaultsToWhatTheBuildHas) {
+  const Case plain = parse_case(kMinimal, "mini.toml");
+  EXPECT_EQ(plain.run.parallel_hdf5, kHaveParallelHdf5);
+  EXPECT_FALSE(plain.run.parallel_hdf5_given);
+  const Case off = parse_case(kMinimal + "[output]\nparallel_hdf5 = false\n", "mini.toml");
+  EXPECT_FALSE(off.run.parallel_hdf5);
+  EXPECT_TRUE(off.run.parallel_hdf5_given);
+  const std::string on = kMinimal + "[output]\nparallel_hdf5 = true\n";
+  if (kHaveParallelHdf5) {
+    EXPECT_TRUE(parse_case(on, "mini.toml").run.parallel_hdf5);
+  } else {
+    expect_case_error(on, {"mini.toml:21:", "'output.parallel_hdf5'", "HDF5 is serial"});
+    expect_case_error(kMinimal, {"--set", "'output.parallel_hdf5'", "HDF5 is serial"},
+                      {"output.parallel_hdf5=true"});
+  }
+  expect_case_error(kMinimal + "[output]\nparallel_hdf5 = 1\n",
+                    {"mini.toml:21:", "'output.parallel_hdf5'"});
+}
+
 TEST(CaseErrors, UnknownKey) {
   expect_case_error(replace_line(kMinimal, 9, "sound_sped = 10"),
                     {"mini.toml:9:", "'physics.sound_sped'", "unknown key"});
