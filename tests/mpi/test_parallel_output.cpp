@@ -38,7 +38,8 @@ std::string read_text(const fs::path& file) {
 ParticleSet sorted_by_id(ParticleSet p) {
   std::vector<std::size_t> order(p.size());
   std::iota(order.begin(), order.end(), std::size_t(0));
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
   p.reorder(order);
   return p;
 }
@@ -87,8 +88,8 @@ void compare_outputs(const fs::path& parallel, const fs::path& gathered) {
             std::string::npos);
   EXPECT_EQ(read_text(parallel / "particles.xmf"), read_text(gathered / "particles.xmf"));
   int snapshots = 0;
-  for (char name[32]; std::snprintf(name, sizeof name, "snap_%06d.h5", snapshots),
-                      fs::exists(gathered / name);
+  for (char name[32];
+       std::snprintf(name, sizeof name, "snap_%06d.h5", snapshots), fs::exists(gathered / name);
        ++snapshots) {
     SCOPED_TRACE(name);
     ASSERT_TRUE(fs::exists(parallel / name));
@@ -163,9 +164,10 @@ TEST(ParallelOutput, ParallelCheckpointRestartsAsTheGatheredOne) {
 }
 
 // The cost of one snapshot of N particles per rank (MPS_BENCH_PARTICLES, default 50000)
-// both ways, printed for docs/scaling.md: gathered = gather to rank 0 + its serial write
-// (the run overlaps the write with the next steps on a thread); parallel = every rank
-// writing its own rows. Both files must hold the same particles.
+// both ways, printed for docs/scaling.md: gathered = the gather to rank 0, then its
+// serial write (which a run overlaps with the next steps on a thread); parallel = every
+// rank writing its own rows (the ranks wait for it). Both files must hold the same
+// particles.
 TEST(ParallelOutput, WriteTimesGatheredAndParallel) {
 #ifndef MPS_HAVE_PARALLEL_HDF5
   GTEST_SKIP() << "this build's HDF5 is serial: snapshots are gathered";
@@ -183,31 +185,37 @@ TEST(ParallelOutput, WriteTimesGatheredAndParallel) {
   const ParallelFileShare share(MPI_COMM_WORLD);
   SnapshotWriter parallel((base / "parallel").string(), 2, 0, &share);
   std::unique_ptr<SnapshotWriter> gathered;
-  if (world_rank() == 0) gathered = std::make_unique<SnapshotWriter>((base / "gathered").string(), 2);
+  if (world_rank() == 0)
+    gathered = std::make_unique<SnapshotWriter>((base / "gathered").string(), 2);
   using Clock = std::chrono::steady_clock;
   constexpr int kRepeats = 3;
-  double gather_seconds = 0, parallel_seconds = 0;
+  double gather_seconds = 0, write_seconds = 0, parallel_seconds = 0;
+  const auto since = [](Clock::time_point t0) {
+    MPI_Barrier(MPI_COMM_WORLD);
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  };
   for (int k = 0; k < kRepeats; ++k) {
     MPI_Barrier(MPI_COMM_WORLD);
     auto t0 = Clock::now();
     const ParticleSet all = gather_particles(MPI_COMM_WORLD, mine);
+    gather_seconds += since(t0);
+    t0 = Clock::now();
     if (gathered) gathered->write(all, {double(k), k, 1e-4});
-    MPI_Barrier(MPI_COMM_WORLD);
-    gather_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    write_seconds += since(t0);
     t0 = Clock::now();
     parallel.write(mine, {double(k), k, 1e-4});
-    MPI_Barrier(MPI_COMM_WORLD);
-    parallel_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    parallel_seconds += since(t0);
   }
   if (world_rank() == 0) {
     expect_same_particles(read_snapshot(base / "parallel" / "snap_000002.h5"),
                           read_snapshot(base / "gathered" / "snap_000002.h5"));
     EXPECT_EQ(read_text(base / "parallel" / "particles.xmf"),
               read_text(base / "gathered" / "particles.xmf"));
-    std::printf("snapshot of %zu particles on %d ranks: gathered + rank 0 writes %.1f ms, "
-                "parallel HDF5 %.1f ms (mean of %d)\n",
-                n * world_size(), world_size(), 1e3 * gather_seconds / kRepeats,
-                1e3 * parallel_seconds / kRepeats, kRepeats);
+    std::printf(
+        "snapshot of %zu particles on %d ranks: gather %.1f ms + rank 0 writes %.1f ms; "
+        "parallel HDF5 %.1f ms (mean of %d)\n",
+        n * world_size(), world_size(), 1e3 * gather_seconds / kRepeats,
+        1e3 * write_seconds / kRepeats, 1e3 * parallel_seconds / kRepeats, kRepeats);
     fs::remove_all(base);
   }
   MPI_Barrier(MPI_COMM_WORLD);
