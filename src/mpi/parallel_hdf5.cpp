@@ -6,8 +6,8 @@ namespace mps {
 ParallelFileShare::ParallelFileShare(MPI_Comm comm)
     : comm_(comm),
       access_(h5::checked(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "cannot create file properties")),
-      transfer_(h5::checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose,
-                            "cannot create transfer properties")) {
+      transfer_(
+          h5::checked(H5Pcreate(H5P_DATASET_XFER), H5Pclose, "cannot create transfer properties")) {
   h5::silence_errors();
   MPI_Comm_rank(comm_, &rank_);
   if (H5Pset_fapl_mpio(access_.get(), comm_, MPI_INFO_NULL) < 0)
