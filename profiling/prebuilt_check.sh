@@ -138,7 +138,7 @@ fi
 if [ "${VT:-0}" -gt 0 ]; then  # VSETS: the runs' overrides, separated by ';'; VONLY: the checks
   sets=()
   IFS=';' read -ra vsets <<< "${VSETS:-physics.gradient_correction=\"matrix\"}"
-  for v in "${vsets[@]}"; do sets+=(--set "$v"); done
+  for v in "${vsets[@]}"; do [ -n "${v// /}" ] && sets+=(--set "$v"); done  # VSETS=" ": none
   # shellcheck disable=SC2086
   timeout "$VT" env PYTHONUNBUFFERED=1 python3 validation/run.py --backend cuda --runs-only \
     --only ${VONLY:-surge_front wall_pressure_2d surge_front_2d_reference} --mpsflow "$B/mpsflow" \
