@@ -57,4 +57,9 @@ enum ParticleType : std::int8_t {
   kDummy = 2,  // counts only in the number density
 };
 
+// The body of a fluid particle's copy in a peer's halo (src/mpi/halo_exchange.cpp), which
+// is typed kWall there so that nothing moves it: what tells the stages that read fluid
+// neighbours only (the continuity model's diffusion) that it is fluid.
+constexpr std::int16_t kFluidCopy = -1;
+
 }  // namespace mps

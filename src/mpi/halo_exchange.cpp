@@ -214,7 +214,7 @@ void HaloExchange::build_halo(ParticleSet& p) {
   for (std::size_t k = 0; k < peers_.size(); ++k)
     for (std::size_t m = 0; m < record_count(in[k]); ++m) {
       p.append_packed(in[k].data() + m * kParticleRecordBytes);
-      if (is_fluid(p.type.back())) p.type.back() = kWall;
+      if (is_fluid(p.type.back())) p.type.back() = kWall, p.body.back() = kFluidCopy;
       is_halo_[p.id.back()] = 1;
       halo_ids_[k].push_back(p.id.back());
     }

@@ -56,6 +56,7 @@ struct ContinuityDensityTerm {
     Vec3 r, u;
     real e;
     std::int8_t type;
+    bool fluid;  // fluid, or a fluid particle's copy in this rank's halo
   };
   using Acc = ContinuityAcc;
 
@@ -63,7 +64,7 @@ struct ContinuityDensityTerm {
   MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i], p.compression[i], p.type[i]}; }
   MPS_HD Other other(int j) const {
     const Point q = point_of(p, j);
-    return {q.r, p.vel[j], p.compression[j], q.type};
+    return {q.r, p.vel[j], p.compression[j], q.type, is_fluid(q.type) || p.body[j] == kFluidCopy};
   }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     const Vec3 d = o.r - s.r;
@@ -72,7 +73,7 @@ struct ContinuityDensityTerm {
     if (!is_fluid(s.type) || !is_active(o.type)) return;
     if (pair_within(r2, k.re_gradient))
       acc.divergence += dot(o.u - s.u, d) * gradient_weight<W>(r2, k.re_gradient);
-    if (is_fluid(o.type) && pair_within(r2, k.re_laplacian))
+    if (o.fluid && pair_within(r2, k.re_laplacian))
       acc.diffusion +=
           (o.e - s.e - dot(k.hydrostatic_compression, d)) * W::laplacian(root(r2), k.re_laplacian);
   }

@@ -88,7 +88,7 @@ Case kept_halo_case(std::vector<std::string> sets = {}) {
   return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml", sets);
 }
 
-void expect_kept_halo_matches_one_rank(const Case& c) {
+void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-3) {
   constexpr long kSteps = 400;
   const ParticleSet want = world_rank() == 0 ? run_single(c, kSteps) : ParticleSet{};
   const Decomposition d = decompose(DecompositionKind::kBisection, c, world_size());
@@ -103,7 +103,7 @@ void expect_kept_halo_matches_one_rank(const Case& c) {
   expect_ids_complete(got, c.particles.size());
   const Difference diff = compare(got, want);
   EXPECT_EQ(diff.type_mismatches, 0);
-  EXPECT_LE(diff.max_position, 1e-3 * c.physics.l0);
+  EXPECT_LE(diff.max_position, tolerance_l0 * c.physics.l0);
   EXPECT_GE(sorts, kSteps);  // the CPU still sorted every step
   std::printf("%d ranks, halo rebuilt every %ld steps, %ld steps: largest difference %.3g l0\n",
               world_size(), kKeep, kSteps, diff.max_position / c.physics.l0);
@@ -113,12 +113,15 @@ TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
   expect_kept_halo_matches_one_rank(kept_halo_case());
 }
 
-// The continuity density model's compression is state the halo must carry: a copy that
-// integrated its own from a neighbourhood cut at the rank's edge would drift from its
-// owner's within steps.
+// The continuity density model's compression is state the halo must carry, and its
+// diffusion must see a fluid particle's copy (typed wall) as fluid. Either fault moves
+// particles by 4e-3 l0 (a copy taken as wall) or 6e-4 l0 (a compression not refreshed,
+// stale for up to 8 steps) in 400 steps here, so the bound is 1e-4 l0: still 13 times
+// the rounding spread of 4 ranks (7.5e-6 l0).
 TEST(KeptHalo, ContinuityDensityRanksMatchOneRank) {
-  expect_kept_halo_matches_one_rank(kept_halo_case(
-      {"physics.density_model=\"continuity\"", "physics.pressure_gradient=\"sum\""}));
+  expect_kept_halo_matches_one_rank(
+      kept_halo_case({"physics.density_model=\"continuity\"", "physics.pressure_gradient=\"sum\""}),
+      1e-4);
 }
 
 }  // namespace
