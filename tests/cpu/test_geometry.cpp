@@ -23,7 +23,9 @@ std::string case_path(const std::string& name) {
 std::uint64_t particle_hash(const ParticleSet& p) {
   std::uint64_t h = 1469598103934665603ull;
   for_each_field(
-      [&](const char*, const auto& a) {
+      [&](const char* name, const auto& a) {
+        // added after those hashes were taken (the continuity model's; zero as generated)
+        if (std::string(name) == "compression") return;
         const auto* bytes = reinterpret_cast<const unsigned char*>(a.data());
         for (std::size_t i = 0; i < a.size() * sizeof(a[0]); ++i) {
           h ^= bytes[i];
@@ -56,6 +58,7 @@ TEST(Geometry, ShippedTankCasesAreBitIdenticalToTheBoxGenerator) {
     const Case c = load_case(case_path(e.file));
     EXPECT_EQ(c.particles.size(), e.count) << e.file;
     EXPECT_EQ(particle_hash(c.particles), e.hash) << e.file;
+    for (real x : c.particles.compression) ASSERT_EQ(x, real(0)) << e.file;
     EXPECT_EQ(c.body_names, std::vector<std::string>{"tank"}) << e.file;
   }
 }
