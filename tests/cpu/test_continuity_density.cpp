@@ -155,5 +155,21 @@ TEST(ContinuityDensity, AdvanceIntegratesTheRate) {
   EXPECT_NEAR(p.compression[i], 2e-3, 1e-9);
 }
 
+TEST(ContinuityDensity, CaseKeys) {
+  const std::string file = std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml";
+  EXPECT_EQ(load_case(file).physics.density_model, DensityModel::kNumberDensity);
+  const Case c =
+      load_case(file, {"physics.density_model=\"continuity\"", "physics.density_diffusion=0.2"});
+  EXPECT_EQ(c.physics.density_model, DensityModel::kContinuity);
+  EXPECT_DOUBLE_EQ(c.physics.density_diffusion, 0.2);
+  EXPECT_THROW(load_case(file, {"physics.density_model=\"sph\""}), CaseError);
+  EXPECT_THROW(load_case(file, {"physics.density_diffusion=-0.1"}), CaseError);
+  // the P1 case sets the model with the sum form
+  const Case p1 = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak2d_pressure.toml",
+                            {"particles.spacing=0.04"});
+  EXPECT_EQ(p1.physics.density_model, DensityModel::kContinuity);
+  EXPECT_EQ(p1.physics.gradient_form, GradientForm::kSum);
+}
+
 }  // namespace
 }  // namespace mps
