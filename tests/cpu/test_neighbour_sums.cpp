@@ -149,8 +149,11 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
     if (std::abs(n_pass[id] - threshold) < 1e-5 * threshold) shift[id] = {NAN, NAN, NAN};
   // At the free surface the shift loses its normal part, dr - (dr . m / m^2) m, which
   // cancels to near zero where dr is nearly normal: its rounding scales with dr, not with
-  // the result. Judged, as the GPU test does, against the largest shift a step may make.
-  compare("particle shift", shift, at, accel, prm.shifting_limit * prm.l0);
+  // the result. Judged, as the GPU test does, against the largest shift a step may make,
+  // at 1e-4: in crowded sets a close pair's unlimited shift is many times the limit, and
+  // the float rounding of its projection, done before the limiter, reached 1.2e-5 of the
+  // limit once (CI, seed 729891499); a wrong term is off by order one.
+  compare("particle shift", shift, at, accel, prm.shifting_limit * prm.l0, 1e-4);
   const testing::OracleConstants k0 = testing::oracle_constants(prm);
   std::vector<double> pressure(n.size());
   for (std::size_t i = 0; i < n.size(); ++i)
