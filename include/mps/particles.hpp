@@ -4,9 +4,11 @@
 // through for_each_field, so adding a field is one line here.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <numeric>
 #include <type_traits>
 #include <vector>
 
@@ -106,6 +108,15 @@ struct ParticleSet : ParticleFields<HostArray> {
           a.swap(sorted);
         },
         *this);
+  }
+  // Every field re-ordered by particle id (files and comparisons that do not depend on
+  // the rank count or the sort).
+  void sort_by_id() {
+    std::vector<std::size_t> order(size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return id[a] < id[b]; });
+    reorder(order);
   }
   // True when every field has size() elements.
   bool consistent() const {

@@ -37,12 +37,7 @@ ParticleSet gather_particles(MPI_Comm comm, const ParticleSet& local, int root) 
       [&](const char*, auto& to, const auto& from) { to = gather_field(comm, from, counts, root); },
       all, local);
   if (rank != root) return all;
-  // by id: files and comparisons that do not depend on the rank count
-  std::vector<std::size_t> order(all.size());
-  std::iota(order.begin(), order.end(), std::size_t(0));
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return all.id[a] < all.id[b]; });
-  all.reorder(order);
+  all.sort_by_id();  // files and comparisons that do not depend on the rank count
   return all;
 }
 

@@ -48,11 +48,7 @@ class BoxPartition final : public Partition {
   ParticleSet local_particles(const ParticleSet& all) override {
     MPI_Comm_rank(comm_, &rank_);
     ParticleSet mine = slab_particles(all, d_, grid_.geometry(), rank_);
-    std::vector<std::size_t> order(mine.size());
-    std::iota(order.begin(), order.end(), std::size_t(0));
-    std::sort(order.begin(), order.end(),
-              [&](std::size_t a, std::size_t b) { return mine.id[a] < mine.id[b]; });
-    mine.reorder(order);
+    mine.sort_by_id();
     return mine;
   }
   void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s, halo_); }

@@ -36,11 +36,7 @@ std::string read_text(const fs::path& file) {
 
 // Every field in id order, whatever the file's order.
 ParticleSet sorted_by_id(ParticleSet p) {
-  std::vector<std::size_t> order(p.size());
-  std::iota(order.begin(), order.end(), std::size_t(0));
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
-  p.reorder(order);
+  p.sort_by_id();
   return p;
 }
 
