@@ -336,6 +336,11 @@ const ParticleSet& CudaBackend::host_particles() {
   return host_;
 }
 
+std::shared_ptr<ParticleCopy> CudaBackend::copy_particles() {
+  timer_.collect();
+  return output_.copy(arrays_[current_], host_.size(), stream_);
+}
+
 const std::vector<std::int64_t>& CudaBackend::local_ids() {
   ids_.resize(host_.size());
   arrays_[current_].id.download(ids_.data(), ids_.size(), stream_);

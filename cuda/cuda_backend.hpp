@@ -10,6 +10,7 @@
 
 #include "device_particles.hpp"
 #include "neighbour_search.hpp"
+#include "output_copy.hpp"
 #include "solver/step_backend.hpp"
 #include "stage_graph.hpp"
 #include "stages.hpp"
@@ -55,6 +56,7 @@ class CudaBackend final : public StepBackend {
   const ParticleSet& host_particles() override;
   ParticleSet& local_particles() override { return host_; }
   void pull_host() override { host_particles(); }
+  std::shared_ptr<ParticleCopy> copy_particles() override;
   void push_host(bool resized) override;
 
   bool rebuild_due() const override { return search_.due(cfg_); }
@@ -118,6 +120,7 @@ class CudaBackend final : public StepBackend {
   StageTimer timer_;
   StageGraph graphs_[2];          // the stages, one per ping-pong side
   StageGraph rebuild_graphs_[2];  // the rebuild from each side into the other
+  OutputStaging output_;          // snapshots' copies on a side stream
 };
 
 }  // namespace mps::cuda

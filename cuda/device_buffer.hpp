@@ -39,6 +39,9 @@ class DeviceBuffer {
   void download(T* h_dst, std::size_t n, cudaStream_t s) const {
     MPS_CUDA_CHECK(cudaMemcpyAsync(h_dst, ptr_, n * sizeof(T), cudaMemcpyDeviceToHost, s));
   }
+  void copy_from(const DeviceBuffer& src, std::size_t n, cudaStream_t s) {
+    MPS_CUDA_CHECK(cudaMemcpyAsync(ptr_, src.get(), n * sizeof(T), cudaMemcpyDeviceToDevice, s));
+  }
 
  private:
   T* ptr_ = nullptr;

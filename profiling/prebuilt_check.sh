@@ -20,6 +20,7 @@
 # weak scaling over this host's cores (profiling/mpi_bench.sh).
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, VSETS,
 #          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
+#          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
 #          MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
 #          out, of: tests tts skins profile bench sanitize wavemaker)
 set -uo pipefail
@@ -75,6 +76,11 @@ mkdir -p "$OUT/tts"
 ENGINES="${ENGINES:-list list-fusedmin list-staged}" CASES=output LOGS="$OUT/tts" BUILDS="$B" \
   timeout 45 profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
+fi
+if [ -n "${OLD:-}" ]; then  # OLD: a folder with an earlier mpsflow, timed beside this one
+  ENGINES=- CASES="output no_output" LOGS="$OUT/tts" BUILDS="$B $OLD" \
+    timeout 80 profiling/time_to_solution.sh 1 > "$OUT/tts_old.txt" 2>&1
+  cat "$OUT/tts_old.txt"; el tts_old
 fi
 if ! skip skins; then  # the skin that gives the fewest microseconds with a cheaper list build
   ENGINES="${SKIN_ENGINES:-list-staged}" SKINS="${SKINS:-0.15 0.2 0.25}" CASES=no_output \

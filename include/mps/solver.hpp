@@ -29,6 +29,19 @@ struct SolverOptions {
   bool profile_stages = false;
 };
 
+// A copy of the particles taken for output at one step. It is complete once get()
+// returns, and the solver may step on meanwhile: the GPU copies on a side stream into
+// pinned memory, so a snapshot holds the GPU up for one device-to-device copy, not for
+// the transfer. get() blocks until the copy is on the host and may be called from any
+// thread, any number of times.
+class ParticleCopy {
+ public:
+  virtual ~ParticleCopy() = default;
+  virtual std::shared_ptr<const ParticleSet> get() = 0;
+};
+// A copy that is complete already (the CPU's, or particles gathered from the ranks).
+std::shared_ptr<ParticleCopy> ready_copy(ParticleSet particles);
+
 class Solver;
 class BucketGrid;
 class StepBackend;
@@ -92,6 +105,8 @@ class Solver {
   void update_output_fields();
   // The current state on the host, in the solver's (bucket) order.
   const ParticleSet& host_particles();
+  // The same, as a copy that arrives while the solver steps on (output).
+  std::shared_ptr<ParticleCopy> copy_particles();
   // Test and benchmark hooks. sort() re-orders the particles by bucket; neighbour_pass()
   // runs one neighbour stage alone on the current state and leaves its raw result in
   // accel (viscosity: the Laplacian term; collision: the velocity after collision;

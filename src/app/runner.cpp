@@ -436,28 +436,30 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
 // while HDF5 writes the last one (rank 0). A failed write is reported by the next wait().
 class BackgroundWriter {
  public:
-  explicit BackgroundWriter(SnapshotWriter& writer) : writer_(writer) {}
+  BackgroundWriter() = default;
   ~BackgroundWriter() { wait(); }
   BackgroundWriter(const BackgroundWriter&) = delete;
   BackgroundWriter& operator=(const BackgroundWriter&) = delete;
 
   // Waits for the write in flight; its error, "" when it succeeded or there was none.
   std::string wait() { return job_.valid() ? job_.get() : std::string(); }
-  // done runs on the writer's thread once the file is on disk.
-  void write(std::shared_ptr<const ParticleSet> p, SnapshotInfo info, std::function<void()> done) {
-    job_ = std::async(std::launch::async, [this, p = std::move(p), info, done = std::move(done)] {
-      try {
-        writer_.write(*p, info);
-      } catch (const std::exception& e) {
-        return std::string(e.what());
-      }
-      done();
-      return std::string();
-    });
+  // Calls write with the copy on the writer's thread, which waits for the copy (a GPU's
+  // arrives while the solver steps on); done runs there once the file is on disk.
+  void write(std::shared_ptr<ParticleCopy> p, std::function<void(const ParticleSet&)> write,
+             std::function<void()> done) {
+    job_ = std::async(std::launch::async,
+                      [p = std::move(p), write = std::move(write), done = std::move(done)] {
+                        try {
+                          write(*p->get());
+                        } catch (const std::exception& e) {
+                          return std::string(e.what());
+                        }
+                        done();
+                        return std::string();
+                      });
   }
 
  private:
-  SnapshotWriter& writer_;
   std::future<std::string> job_;
 };
 
@@ -510,7 +512,7 @@ class Run {
         std::make_unique<SnapshotWriter>(out.string(), c.physics.dim, rs.snapshots, share_.get());
     checkpoints_ = std::make_unique<CheckpointKeeper>(out, share_.get());
     if (!w_.root()) return;
-    if (!share_) background_ = std::make_unique<BackgroundWriter>(*writer_);
+    if (!share_) background_ = std::make_unique<BackgroundWriter>();
     if (!c.run.probes.empty())
       probes_ = std::make_unique<ProbeRecorder>((out / "probes.csv").string(), c.run.probes,
                                                 c.physics, !opt.restart.empty());
@@ -527,7 +529,7 @@ class Run {
       rs_.next_output = c_.run.output_interval;
       remember_good(last_output_);
     } else {
-      remember_good(std::make_shared<const ParticleSet>(good));
+      remember_good(ready_copy(good));
     }
     if (code == 0) sample_probes(1e-9 * c_.run.end_time);
     std::signal(SIGINT, on_signal);
@@ -594,22 +596,25 @@ class Run {
     return 0;
   }
   // Gathered: queues the snapshot on rank 0's writer thread; the previous one's error.
+  // The previous file is waited for first, so that its host copy is free for this one.
   std::string queue_gathered_snapshot() {
-    const ParticleSet& all = gathered();
+    const std::string error = w_.root() ? background_->wait() : "";
+    last_output_ =
+        gathered_step_ == s_.step_count() ? ready_copy(*gathered_) : part_.output_copy(s_);
     if (!w_.root()) return "";
-    const std::string error = background_->wait();
-    last_output_ = std::make_shared<const ParticleSet>(all);
-    const auto done = [this] { times_.to_last_output = seconds_since(start_); };
+    const SnapshotInfo info{s_.time(), s_.step_count(), s_.dt()};
     if (error.empty())
-      background_->write(last_output_, {s_.time(), s_.step_count(), s_.dt()}, done);
+      background_->write(
+          last_output_, [this, info](const ParticleSet& p) { writer_->write(p, info); },
+          [this] { times_.to_last_output = seconds_since(start_); });
     return error;
   }
   // Shared: every rank writes its particles now, on this thread (MPI_THREAD_FUNNELED:
   // the MPI-IO calls of parallel HDF5 may not run on a writer thread).
   std::string write_shared_snapshot() {
-    last_output_ = std::make_shared<const ParticleSet>(owned());
+    last_output_ = ready_copy(owned());
     const std::string error = attempt([&] {
-      writer_->write(*last_output_, {s_.time(), s_.step_count(), s_.dt()});
+      writer_->write(*last_output_->get(), {s_.time(), s_.step_count(), s_.dt()});
     });
     if (error.empty()) times_.to_last_output = seconds_since(start_);
     return error;
@@ -632,9 +637,6 @@ class Run {
     }
     return *gathered_;
   }
-  // What this rank writes into a snapshot or checkpoint: its own particles with a
-  // share, all of them (on rank 0) without.
-  const ParticleSet& to_write() { return share_ ? owned() : gathered(); }
   // Collective, when the probes are due: rank 0 samples them on every particle.
   void sample_probes(double eps) {
     if (c_.run.probes.empty() || s_.time() < next_probe_ - eps) return;
@@ -653,24 +655,35 @@ class Run {
   }
   // The state of the last snapshot or checkpoint, written as last_good.h5 on a fault
   // (this rank's part of it with a share).
-  void remember_good(std::shared_ptr<const ParticleSet> all) {
+  void remember_good(std::shared_ptr<ParticleCopy> all) {
     if (!writes() || all == nullptr) return;
     good_particles_ = std::move(all);
     good_state_ = make_checkpoint_state(s_, c_, rs_);
   }
   // Collective. A checkpoint is a rebuild point: the next step sorts and rebuilds its
   // lists on every backend, as a restart from this file does, so both continue alike.
+  // Gathered, it is queued on rank 0's writer thread as a snapshot is (its error, or the
+  // previous file's, comes back from the next wait); shared, every rank writes it now.
   int checkpoint() {
     const OutputTimer timer(*this);
-    const ParticleSet& mine = to_write();
+    const CheckpointState state = make_checkpoint_state(s_, c_, rs_);
     std::string error;
-    if (writes())
-      error = attempt([&] { checkpoints_->write(mine, make_checkpoint_state(s_, c_, rs_)); });
+    std::shared_ptr<ParticleCopy> copy;
+    if (share_) {
+      error = attempt([&] { checkpoints_->write(owned(), state); });
+      copy = ready_copy(owned());
+    } else {
+      error = w_.root() ? background_->wait() : "";
+      copy = gathered_step_ == s_.step_count() ? ready_copy(*gathered_) : part_.output_copy(s_);
+      if (w_.root() && error.empty())
+        background_->write(
+            copy, [this, state](const ParticleSet& p) { checkpoints_->write(p, state); }, [] {});
+    }
     if (!agree(w_, error)) {
       outcome_ = "error: " + error;
       return 2;
     }
-    if (writes()) remember_good(std::make_shared<const ParticleSet>(mine));
+    if (writes()) remember_good(copy);
     s_.request_rebuild();
     last_checkpoint_ = Clock::now();
     checkpoint_step_ = s_.step_count();
@@ -703,7 +716,7 @@ class Run {
     outcome_ = "fault: " + why;
     if (!writes()) return 3;
     const fs::path path = out_ / "last_good.h5";
-    write_checkpoint(path.string(), *good_particles_, good_state_, share_.get());
+    write_checkpoint(path.string(), *good_particles_->get(), good_state_, share_.get());
     if (!w_.root()) return 3;
     std::cerr << "\nmpsflow: error: " << why << "\nlast good state (step " << good_state_.step
               << ", t = " << good_state_.time << " s) written to " << path.string()
@@ -737,8 +750,8 @@ class Run {
   const ParticleSet* gathered_ = nullptr;  // gathered() at gathered_step_
   long gathered_step_ = -1;
   double next_probe_ = 0;
-  std::shared_ptr<const ParticleSet> last_output_;     // what the last snapshot wrote
-  std::shared_ptr<const ParticleSet> good_particles_;  // writes()
+  std::shared_ptr<ParticleCopy> last_output_;     // what the last snapshot wrote
+  std::shared_ptr<ParticleCopy> good_particles_;  // writes()
   CheckpointState good_state_;
   std::string outcome_ = "finished";
   std::vector<std::string> rebalances_;

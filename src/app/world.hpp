@@ -31,6 +31,10 @@ class Partition {
   // by id on several); empty on the other ranks.
   virtual const ParticleSet& gather(const ParticleSet& owned) = 0;
   const ParticleSet& gather_output(Solver& solver) { return gather(owned_output(solver)); }
+  // Collective: gather_output as a copy, which one rank may deliver while it steps on.
+  virtual std::shared_ptr<ParticleCopy> output_copy(Solver& solver) {
+    return ready_copy(gather_output(solver));
+  }
   // "x columns [0,12) 3400 ...", "boxes [0,35)x[0,14) 5210 ..." or "" on one rank.
   virtual std::string describe(Solver& solver) = 0;
   // Seconds spent exchanging data since the start.
@@ -69,6 +73,10 @@ class WholePartition final : public Partition {
     return solver.host_particles();
   }
   const ParticleSet& gather(const ParticleSet& owned) override { return owned; }
+  std::shared_ptr<ParticleCopy> output_copy(Solver& solver) override {
+    solver.update_output_fields();
+    return solver.copy_particles();
+  }
   std::string describe(Solver&) override { return ""; }
   double exchange_seconds() const override { return 0; }
 };

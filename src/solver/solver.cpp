@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <utility>
 
 #include "cpu/bucket_loop.hpp"
 #include "motion/body_pose.hpp"
@@ -105,6 +107,24 @@ double Solver::next_dt(real max_speed) const {
 
 const ParticleSet& Solver::host_particles() {
   return backend_->host_particles();
+}
+std::shared_ptr<ParticleCopy> Solver::copy_particles() {
+  return backend_->copy_particles();
+}
+
+namespace {
+class ReadyCopy final : public ParticleCopy {
+ public:
+  explicit ReadyCopy(ParticleSet p) : p_(std::make_shared<const ParticleSet>(std::move(p))) {}
+  std::shared_ptr<const ParticleSet> get() override { return p_; }
+
+ private:
+  std::shared_ptr<const ParticleSet> p_;
+};
+}  // namespace
+
+std::shared_ptr<ParticleCopy> ready_copy(ParticleSet particles) {
+  return std::make_shared<ReadyCopy>(std::move(particles));
 }
 void Solver::sort() {
   backend_->request_rebuild();

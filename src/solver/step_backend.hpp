@@ -80,6 +80,9 @@ class StepBackend {
   virtual ParticleSet& local_particles() = 0;
   virtual void pull_host() = 0;
   virtual void push_host(bool resized) = 0;
+  // host_particles() as a copy for output (include/mps/solver.hpp); a backend whose
+  // state lives elsewhere may deliver it while the next steps run.
+  virtual std::shared_ptr<ParticleCopy> copy_particles() { return ready_copy(host_particles()); }
 
   // A decomposed run's halo without the whole state on the host (src/mpi): whether the
   // next sort_by_bucket() re-orders (the halo is rebuilt with it), the particle ids in

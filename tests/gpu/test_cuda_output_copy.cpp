@@ -1,0 +1,69 @@
+// A snapshot's copy leaves the GPU on a side stream while the solver steps on (issue
+// 12, output off the critical path): what arrives must be the state at the step the
+// copy was taken, bit for bit, however many steps, sorts and copies come after.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <future>
+#include <memory>
+#include <string>
+
+#include "mps/case.hpp"
+#include "mps/cuda_backend.hpp"
+#include "mps/solver.hpp"
+
+namespace mps {
+namespace {
+
+// Every field of a and b, bit for bit ("" when equal).
+std::string difference(const ParticleSet& a, const ParticleSet& b) {
+  if (a.size() != b.size())
+    return "sizes " + std::to_string(a.size()) + " and " + std::to_string(b.size());
+  std::string out;
+  for_each_field(
+      [&](const char* name, const auto& x, const auto& y) {
+        if (out.empty() && std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) != 0)
+          out = std::string("field ") + name + " differs";
+      },
+      a, b);
+  return out;
+}
+
+class CudaOutputCopy : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
+  }
+};
+
+TEST_F(CudaOutputCopy, CopyIsTheStateWhenTakenWhileTheSolverStepsOn) {
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
+  auto s = make_solver(Backend::kCuda, c, SolverOptions{});
+  for (int k = 0; k < 20; ++k) s->step();
+  s->update_output_fields();
+  const ParticleSet first_state = s->host_particles();
+  std::shared_ptr<ParticleCopy> first = s->copy_particles();
+  const long sorts = s->rebuild_count();
+  for (int k = 0; k < 200; ++k) s->step();
+  EXPECT_GT(s->rebuild_count(), sorts) << "no sort between the copy and its check";
+  // A second copy while the first is held goes to another host set.
+  s->update_output_fields();
+  const ParticleSet second_state = s->host_particles();
+  std::shared_ptr<ParticleCopy> second = s->copy_particles();
+  for (int k = 0; k < 50; ++k) s->step();
+  // get() from another thread, as the snapshot writer calls it.
+  auto got = std::async(std::launch::async, [&] { return first->get(); });
+  EXPECT_EQ(difference(*got.get(), first_state), "");
+  EXPECT_EQ(difference(*second->get(), second_state), "");
+  EXPECT_EQ(difference(*first->get(), first_state), "") << "the first copy was overwritten";
+  // Once both are dropped their host sets serve again, with the same result.
+  first.reset();
+  second.reset();
+  s->update_output_fields();
+  const ParticleSet third_state = s->host_particles();
+  const std::shared_ptr<ParticleCopy> third = s->copy_particles();
+  EXPECT_EQ(difference(*third->get(), third_state), "");
+}
+
+}  // namespace
+}  // namespace mps
