@@ -15,6 +15,26 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// The box [lo, hi] grown by a little more than R on the axes the case uses: a particle
+// outside it lies at R or more from every point of [lo, hi], so a probe skips it
+// without the distances (the same sums: it would add zero weight), which keeps a
+// sample of many probes over millions of particles cheap.
+struct Reach {
+  double lo[3], hi[3];
+  Reach(const double* a, const double* b, double R, int dim) {
+    const double grown = R * (1 + 1e-6);
+    for (int k = 0; k < 3; ++k) {
+      const bool used = k < dim;
+      lo[k] = used ? std::min(a[k], b[k]) - grown : -std::numeric_limits<double>::infinity();
+      hi[k] = used ? std::max(a[k], b[k]) + grown : std::numeric_limits<double>::infinity();
+    }
+  }
+  bool excludes(const Vec3& r) const {
+    return double(r.x) <= lo[0] || double(r.x) >= hi[0] || double(r.y) <= lo[1] ||
+           double(r.y) >= hi[1] || double(r.z) <= lo[2] || double(r.z) >= hi[2];
+  }
+};
+
 // The vertical axis: y in 2D, z in 3D.
 double vertical(const Vec3& r, int dim) {
   return dim == 2 ? double(r.y) : double(r.z);
@@ -24,9 +44,10 @@ double vertical(const Vec3& r, int dim) {
 // mean that the particles nearest the point dominate and that is exact for a pressure
 // linear in space where the particles lie symmetrically around the point.
 double pressure_at(const ProbeSpec& s, const ParticleSet& p, int dim) {
+  const Reach reach(s.position.data(), s.position.data(), s.radius, dim);
   double sum_w = 0, sum_wp = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.type[i] != kFluid) continue;
+    if (p.type[i] != kFluid || reach.excludes(p.position[i])) continue;
     const double dx = p.position[i].x - s.position[0], dy = p.position[i].y - s.position[1];
     const double dz = dim == 3 ? p.position[i].z - s.position[2] : 0.0;
     const double r = std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -46,9 +67,10 @@ double pressure_along(const ProbeSpec& s, const ParticleSet& p, int dim, double 
   for (int k = 0; k < 3; ++k) length2 += (s.to[k] - s.position[k]) * (s.to[k] - s.position[k]);
   const int samples =
       1 + std::max(1, static_cast<int>(std::ceil(std::sqrt(length2) / (0.25 * l0))));
+  const Reach reach(s.position.data(), s.to.data(), s.radius, dim);
   double sum_w = 0, sum_wp = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.type[i] != kFluid) continue;
+    if (p.type[i] != kFluid || reach.excludes(p.position[i])) continue;
     const double x[3] = {p.position[i].x, p.position[i].y,
                          dim == 3 ? double(p.position[i].z) : 0.0};
     double w = 0;

@@ -390,6 +390,7 @@ struct RunResult {
   std::string probes;  // the last probe values
   long steps = 0, now_at = 0;
   double time = 0, wall = 0, exchange = 0;
+  double inputs = 0, setup = 0;  // [s] from the start: the case and particles read, the solver made
   StepTimes times;
   std::string outcome, exits;
   std::array<double, kNumStages> stage_seconds{};
@@ -400,7 +401,8 @@ struct RunResult {
 void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
   std::ofstream log(out / "run.log", std::ios::app);
   log << "outcome   " << r.outcome << "\nsteps     " << r.steps << " (now at step " << r.now_at
-      << ")\ntime      " << r.time << " s\nwall      " << r.wall << " s, "
+      << ")\ntime      " << r.time << " s\nsetup     " << r.setup << " s (" << r.inputs
+      << " s to read the case and make or read its particles)\nwall      " << r.wall << " s, "
       << double(r.steps) / std::max(r.wall, 1e-9) << " steps/s\ndomain    " << r.exits
       << "\nstep      " << r.times.describe() << " (wall clock, rank 0; output excluded)"
       << "\nrebuilds  " << r.times.rebuilds << " sorts by bucket with neighbour rebuilds ("
@@ -821,6 +823,7 @@ int run_case(const RunOptions& opt, World& w) {
                in.c.physics = physics_for(backend, opt.solver, in.c.physics);
              })))
     return 2;
+  const double inputs_seconds = seconds_since(run_start);
   const Case& c = in.c;
   const fs::path out = output_folder(opt, c);
   if (!agree(w, w.root() ? prepare_output(opt, out) : "")) return 2;
@@ -856,6 +859,8 @@ int run_case(const RunOptions& opt, World& w) {
   if (!w.root() || !in.restart) in.particles = ParticleSet();  // rank 0 keeps a restart's state
 
   RunResult r;
+  r.inputs = inputs_seconds;
+  r.setup = seconds_since(run_start);
   const long first_step = s.step_count();
   const auto t0 = Clock::now();
   int code = 0;
