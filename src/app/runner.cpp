@@ -434,8 +434,9 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
   }
 }
 
-// Writes snapshots on a background thread, one at a time, so that the solver steps on
-// while HDF5 writes the last one (rank 0). A failed write is reported by the next wait().
+// Writes output on a background thread, one job at a time, so that the solver steps on
+// while HDF5 writes the last snapshot or checkpoint, or the probes sample the last copy
+// (rank 0). A failed job is reported by the next wait().
 class BackgroundWriter {
  public:
   BackgroundWriter() = default;
@@ -515,9 +516,11 @@ class Run {
     checkpoints_ = std::make_unique<CheckpointKeeper>(out, share_.get());
     if (!w_.root()) return;
     if (!share_) background_ = std::make_unique<BackgroundWriter>();
-    if (!c.run.probes.empty())
+    if (!c.run.probes.empty()) {
       probes_ = std::make_unique<ProbeRecorder>((out / "probes.csv").string(), c.run.probes,
                                                 c.physics, !opt.restart.empty());
+      probe_worker_ = std::make_unique<BackgroundWriter>();
+    }
   }
 
   // Returns the exit code; outcome() describes how the run ended. good: the state a
@@ -601,8 +604,7 @@ class Run {
   // The previous file is waited for first, so that its host copy is free for this one.
   std::string queue_gathered_snapshot() {
     const std::string error = w_.root() ? background_->wait() : "";
-    last_output_ =
-        gathered_step_ == s_.step_count() ? ready_copy(*gathered_) : part_.output_copy(s_);
+    last_output_ = step_copy();
     if (!w_.root()) return "";
     const SnapshotInfo info{s_.time(), s_.step_count(), s_.dt()};
     if (error.empty())
@@ -639,16 +641,37 @@ class Run {
     }
     return *gathered_;
   }
-  // Collective, when the probes are due: rank 0 samples them on every particle.
+  // Collective: gathered() as a copy, taken once per step however many outputs read it
+  // (a GPU's arrives while the solver steps on).
+  std::shared_ptr<ParticleCopy> step_copy() {
+    if (copy_step_ != s_.step_count()) {
+      copy_ = gathered_step_ == s_.step_count() ? ready_copy(*gathered_) : part_.output_copy(s_);
+      copy_step_ = s_.step_count();
+    }
+    return copy_;
+  }
+  // Collective, when the probes are due: rank 0 samples them on every particle, on the
+  // probe thread (one sample at a time; an error comes back with the next one).
   void sample_probes(double eps) {
     if (c_.run.probes.empty() || s_.time() < next_probe_ - eps) return;
-    const ParticleSet& all = gathered();
-    if (probes_) probes_->sample(s_.time(), all);
+    if (probes_) {
+      const std::string error = probe_worker_->wait();
+      if (!error.empty()) throw IoError(error);
+    }
+    const std::shared_ptr<ParticleCopy> all = step_copy();
+    if (probes_) {
+      const double t = s_.time();
+      probe_worker_->write(
+          all, [this, t](const ParticleSet& p) { probes_->sample(t, p); }, [] {});
+    }
     while (next_probe_ <= s_.time() + eps) next_probe_ += c_.run.probe_interval;
   }
-  // Collective: waits for the last snapshot on disk; 2 on every rank when it failed.
+  // Collective: waits for the last snapshot on disk and the last probe sample; 2 on
+  // every rank when either failed.
   int finish_output(int code) {
-    const std::string error = background_ ? background_->wait() : "";
+    std::string error = background_ ? background_->wait() : "";
+    const std::string probe_error = probe_worker_ ? probe_worker_->wait() : "";
+    if (error.empty()) error = probe_error;
     if (!agree(w_, error) && code == 0) {
       outcome_ = "error: " + error;
       return 2;
@@ -676,7 +699,7 @@ class Run {
       copy = ready_copy(owned());
     } else {
       error = w_.root() ? background_->wait() : "";
-      copy = gathered_step_ == s_.step_count() ? ready_copy(*gathered_) : part_.output_copy(s_);
+      copy = step_copy();
       if (w_.root() && error.empty())
         background_->write(
             copy, [this, state](const ParticleSet& p) { checkpoints_->write(p, state); }, [] {});
@@ -745,12 +768,15 @@ class Run {
   Progress progress_;
   Clock::time_point last_checkpoint_ = Clock::now();
   long checkpoint_step_ = -1;
-  std::unique_ptr<BackgroundWriter> background_;  // rank 0, gathered
-  std::unique_ptr<ProbeRecorder> probes_;         // rank 0
-  const ParticleSet* owned_ = nullptr;            // owned() at owned_step_
+  std::unique_ptr<BackgroundWriter> background_;    // rank 0, gathered
+  std::unique_ptr<ProbeRecorder> probes_;           // rank 0
+  std::unique_ptr<BackgroundWriter> probe_worker_;  // rank 0, with probes_ (goes first)
+  const ParticleSet* owned_ = nullptr;              // owned() at owned_step_
   long owned_step_ = -1;
   const ParticleSet* gathered_ = nullptr;  // gathered() at gathered_step_
   long gathered_step_ = -1;
+  std::shared_ptr<ParticleCopy> copy_;  // step_copy() at copy_step_
+  long copy_step_ = -1;
   double next_probe_ = 0;
   std::shared_ptr<ParticleCopy> last_output_;     // what the last snapshot wrote
   std::shared_ptr<ParticleCopy> good_particles_;  // writes()
