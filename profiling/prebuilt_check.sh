@@ -80,7 +80,19 @@ fi
 if [ -n "${OLD:-}" ]; then  # OLD: a folder with an earlier mpsflow, timed beside this one
   ENGINES=- CASES="output no_output" LOGS="$OUT/tts" BUILDS="$B $OLD" \
     timeout 80 profiling/time_to_solution.sh 1 > "$OUT/tts_old.txt" 2>&1
-  cat "$OUT/tts_old.txt"; el tts_old
+  cat "$OUT/tts_old.txt"
+  for b in $B $OLD; do  # a case with probes: 13 sampled every 0.005 s over 1.15M particles
+    s0=$EPOCHREALTIME
+    timeout 60 "$b/mpsflow" run cases/obstacle3d.toml --backend cuda --end-time 0.1 \
+      --out /tmp/obst_$(basename "$b") --overwrite --quiet > /dev/null 2>&1
+    rc=$?; e0=$EPOCHREALTIME
+    printf '%-16s obstacle3d to 0.1 s rc %d wall %.3f s | %s | %s | %s\n' "$b" $rc \
+      "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/obst_$(basename "$b")/run.log | cut -c11-)" \
+      "$(grep -E '^output ' /tmp/obst_$(basename "$b")/run.log | cut -c11-)" \
+      "$(grep -E '^solution ' /tmp/obst_$(basename "$b")/run.log | cut -c11-)" | tee -a "$OUT/tts_old.txt"
+    cp /tmp/obst_$(basename "$b")/probes.csv "$OUT/obstacle_probes_$(basename "$b").csv" 2>/dev/null
+  done
+  el tts_old
 fi
 if ! skip skins; then  # the skin that gives the fewest microseconds with a cheaper list build
   ENGINES="${SKIN_ENGINES:-list-staged}" SKINS="${SKINS:-0.15 0.2 0.25}" CASES=no_output \
