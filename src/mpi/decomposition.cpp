@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "neighbour/exchange_boxes.hpp"
 #include "physics/pair_terms.hpp"
 
 namespace mps {
@@ -12,11 +13,6 @@ namespace {
 
 // The y and z extent of a slab: every bucket of the grid, whatever its size.
 constexpr int kWholeAxis = 1 << 20;
-
-int clamp_axis(real f, int n) {
-  if (!(f >= 0)) return 0;  // also NaN
-  return f >= real(n) ? n - 1 : static_cast<int>(f);
-}
 
 int bucket_index(int x, int y, int z, const GridGeometry& g) {
   return x + g.nx * (y + g.ny * z);
@@ -37,11 +33,9 @@ int nearest_cut(const std::vector<long>& slices, long target, int lo, int hi) {
 }  // namespace
 
 BucketCell cell_of(Vec3 r, const GridGeometry& g) {
-  const int b = bucket_of(r, g);
-  if (b >= 0) return {b % g.nx, (b / g.nx) % g.ny, b / (g.nx * g.ny)};
-  return {clamp_axis((r.x - g.origin_x) * g.inv_side, g.nx),
-          clamp_axis((r.y - g.origin_y) * g.inv_side, g.ny),
-          clamp_axis((r.z - g.origin_z) * g.inv_side, g.nz)};
+  BucketCell c;
+  clamped_cell(r, g, c.data());
+  return c;
 }
 
 int column_of(Vec3 r, const GridGeometry& g) {

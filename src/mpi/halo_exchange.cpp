@@ -13,21 +13,41 @@ namespace {
 // A migrating particle or a new halo copy travels as its packed record: every field.
 using Records = std::vector<unsigned char>;
 
-void pack_record(Records& out, const ParticleSet& p, std::size_t i) {
-  out.resize(out.size() + kParticleRecordBytes);
-  p.pack(i, out.data() + out.size() - kParticleRecordBytes);
-}
-
 std::size_t record_count(const Records& r) {
   return r.size() / kParticleRecordBytes;
 }
 
-// How many buckets c lies outside b along the axis where it lies furthest (0 inside).
-int distance(const BucketBox& b, const BucketCell& c) {
-  int d = 0;
-  for (int a = 0; a < 3; ++a) d = std::max({d, b.lo[a] - c[a], c[a] - (b.hi[a] - 1)});
-  return d;
+Records concat(const PeerRecords& from) {
+  Records all;
+  for (const Records& r : from) all.insert(all.end(), r.begin(), r.end());
+  return all;
 }
+
+CellBox cell_box(const BucketBox& b) {
+  CellBox c;
+  for (int a = 0; a < 3; ++a) c.lo[a] = b.lo[a], c.hi[a] = b.hi[a];
+  return c;
+}
+
+// The rebuild's three operations on the whole state on the host (HaloPath::kState, and
+// the rebalance), or where the backend keeps it (HaloPath::kSlots: on the GPU, only the
+// records travel to the host).
+struct HostState {
+  ParticleSet& p;
+  PeerRecords take_for_peers(ExchangeKind kind, const ExchangeBoxes& b) {
+    return mps::take_for_peers(p, kind, b);
+  }
+  void add_records(ExchangeKind kind, const Records& r) { mps::add_records(p, kind, r); }
+  void remove_ids(const std::vector<std::int64_t>& ids) { mps::remove_ids(p, ids); }
+};
+struct BackendState {
+  StepBackend& b;
+  PeerRecords take_for_peers(ExchangeKind kind, const ExchangeBoxes& boxes) {
+    return b.take_for_peers(kind, boxes);
+  }
+  void add_records(ExchangeKind kind, const Records& r) { b.add_records(kind, r); }
+  void remove_ids(const std::vector<std::int64_t>& ids) { b.remove_ids(ids); }
+};
 
 class Timer {
  public:
@@ -66,6 +86,8 @@ void HaloExchange::set_decomposition(Decomposition d) {
   peers_ = d_.peers(rank_);
   peer_index_.assign(d_.ranks(), -1);
   for (std::size_t k = 0; k < peers_.size(); ++k) peer_index_[peers_[k]] = int(k);
+  peer_boxes_.clear();
+  for (int q : peers_) peer_boxes_.push_back(cell_box(d_.box(q)));
   for (auto* v : {&sent_ids_, &halo_ids_}) v->assign(peers_.size(), {});
   for (auto* v : {&sent_slots_, &halo_slots_}) v->assign(peers_.size(), {});
   stale_ = true;
@@ -125,12 +147,61 @@ bool HaloExchange::halo_due(Solver& solver) {
 }
 
 void HaloExchange::rebuild(Solver& solver) {
+  if (path_ == HaloPath::kSlots) {
+    BackendState state{solver.backend()};
+    rebuild_with(state);
+    return;
+  }
   solver.pull_host();
-  ParticleSet& p = solver.local_particles();
-  drop_halo(p);
-  migrate(p, false);
-  build_halo(p);
+  HostState state{solver.local_particles()};
+  rebuild_with(state);
   solver.push_host(true);
+}
+
+ExchangeBoxes HaloExchange::boxes() const {
+  return {g_, cell_box(d_.box(rank_)), peer_boxes_.data(), static_cast<int>(peer_boxes_.size())};
+}
+
+// The halo copies' ids, ascending, forgotten here (their removal is the caller's).
+std::vector<std::int64_t> HaloExchange::forget_halo() {
+  std::vector<std::int64_t> ids;
+  for (auto& peer : halo_ids_) {
+    for (std::int64_t id : peer) is_halo_[id] = 0, ids.push_back(id);
+    peer.clear();
+  }
+  std::sort(ids.begin(), ids.end());
+  built_ = false;
+  stale_ = true;
+  return ids;
+}
+
+// The halo dropped, one migration pass, and copies of the particles of this box that lie
+// in a peer's box grown by one bucket sent to that peer, whose stencils reach one bucket
+// into this box (a particle near an edge or a corner goes to several). A received fluid
+// copy is kept as kWall (add_records): the pair terms read wall and fluid neighbours
+// alike, while predict, correct and the speed reduction skip walls, so the copies never
+// move on their own and the halo never counts in dt.
+template <class State>
+void HaloExchange::rebuild_with(State& state) {
+  state.remove_ids(forget_halo());
+  const ExchangeBoxes b = boxes();
+  state.add_records(ExchangeKind::kMigrate,
+                    concat(swap(state.take_for_peers(ExchangeKind::kMigrate, b))));
+  const PeerRecords out = state.take_for_peers(ExchangeKind::kHalo, b);
+  const PeerRecords in = swap(out);
+  for (std::size_t k = 0; k < peers_.size(); ++k) {
+    sent_ids_[k].clear();
+    for (std::size_t m = 0; m < record_count(out[k]); ++m)
+      sent_ids_[k].push_back(record_id(out[k].data() + m * kParticleRecordBytes));
+    for (std::size_t m = 0; m < record_count(in[k]); ++m) {
+      const std::int64_t id = record_id(in[k].data() + m * kParticleRecordBytes);
+      is_halo_[id] = 1;
+      halo_ids_[k].push_back(id);
+    }
+  }
+  state.add_records(ExchangeKind::kHalo, concat(in));
+  built_ = true;
+  stale_ = true;
 }
 
 double HaloExchange::global_max(double local) {
@@ -140,86 +211,16 @@ double HaloExchange::global_max(double local) {
   return global;
 }
 
-void HaloExchange::drop_halo(ParticleSet& p) {
-  std::vector<std::uint8_t> drop(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) drop[i] = is_halo_[p.id[i]];
-  p.remove_marked(drop);
-  for (auto& ids : halo_ids_) {
-    for (std::int64_t id : ids) is_halo_[id] = 0;
-    ids.clear();
-  }
-  built_ = false;
-  stale_ = true;
-}
-
-// One pass: every active particle outside this box goes to its owner when that is a
-// peer (a particle moves less than a bucket in a step, so its owner is one), else to
-// the peer whose box lies nearest its bucket: the boxes of the peers cover the box grown
-// by one bucket, so that peer's box is nearer than this one, and passes repeated bring
-// every particle home. Inactive particles stay where they are: no neighbour stage reads
-// them. With count: returns the active particles here, after the pass, that another
-// rank owns (else 0).
+// One migration pass over the whole state on the host (ExchangeBoxes::destination).
+// With count: returns the active particles here, after the pass, that another rank owns
+// (else 0).
 long HaloExchange::migrate(ParticleSet& p, bool count) {
-  PerPeer<unsigned char> out(peers_.size());
-  std::vector<std::uint8_t> leaving(p.size(), 0);
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (!is_active(p.type[i])) continue;
-    const BucketCell c = cell_of(p.position[i], g_);
-    const int owner = d_.owner(c);
-    if (owner == rank_) continue;
-    int k = peer_index_[owner];
-    if (k < 0) {
-      int best = distance(d_.box(rank_), c);
-      for (std::size_t q = 0; q < peers_.size(); ++q) {
-        const int dq = distance(d_.box(peers_[q]), c);
-        if (dq < best) best = dq, k = int(q);
-      }
-      if (k < 0) continue;  // cannot happen with boxes that tile the grid
-    }
-    pack_record(out[k], p, i);
-    leaving[i] = 1;
-  }
-  p.remove_marked(leaving);
-  for (const Records& from : swap(out))
-    for (std::size_t k = 0; k < record_count(from); ++k)
-      p.append_packed(from.data() + k * kParticleRecordBytes);
+  add_records(p, ExchangeKind::kMigrate,
+              concat(swap(take_for_peers(p, ExchangeKind::kMigrate, boxes()))));
   long away = 0;
   for (std::size_t i = 0; count && i < p.size(); ++i)
     away += is_active(p.type[i]) && d_.owner(cell_of(p.position[i], g_)) != rank_;
   return away;
-}
-
-// Copies of the active particles of this box that lie in a peer's box grown by one
-// bucket go to that peer, whose stencils reach one bucket into this box (a particle near
-// an edge or a corner goes to several). A fluid copy is kept as kWall: the pair terms
-// read wall and fluid neighbours alike, while predict, correct and the speed reduction
-// skip walls, so the copies never move on their own and the halo never counts in dt.
-void HaloExchange::build_halo(ParticleSet& p) {
-  PerPeer<unsigned char> out(peers_.size());
-  for (auto& ids : sent_ids_) ids.clear();
-  const BucketBox& own = d_.box(rank_);
-  BucketBox inner = own;  // buckets no peer's halo reaches
-  for (int a = 0; a < 3; ++a) inner.lo[a] += 1, inner.hi[a] -= 1;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (!is_active(p.type[i])) continue;
-    const BucketCell c = cell_of(p.position[i], g_);
-    if (!own.contains(c) || inner.contains(c)) continue;
-    for (std::size_t k = 0; k < peers_.size(); ++k) {
-      if (!d_.box(peers_[k]).near(c)) continue;
-      pack_record(out[k], p, i);
-      sent_ids_[k].push_back(p.id[i]);
-    }
-  }
-  const PerPeer<unsigned char> in = swap(out);
-  for (std::size_t k = 0; k < peers_.size(); ++k)
-    for (std::size_t m = 0; m < record_count(in[k]); ++m) {
-      p.append_packed(in[k].data() + m * kParticleRecordBytes);
-      if (is_fluid(p.type.back())) p.type.back() = kWall, p.body.back() = kFluidCopy;
-      is_halo_[p.id.back()] = 1;
-      halo_ids_[k].push_back(p.id.back());
-    }
-  built_ = true;
-  stale_ = true;
 }
 
 // Local indices of the sent particles and the halo copies in the current order, after
@@ -285,7 +286,7 @@ std::vector<long> HaloExchange::rebalance(Solver& solver) {
   Timer timer(seconds_);
   solver.pull_host();
   ParticleSet& p = solver.local_particles();
-  drop_halo(p);
+  remove_ids(p, forget_halo());
   if (d_.kind() == DecompositionKind::kSlabs) {
     std::vector<long> counts = column_counts(p, g_);
     MPI_Allreduce(MPI_IN_PLACE, counts.data(), static_cast<int>(counts.size()), MPI_LONG, MPI_SUM,

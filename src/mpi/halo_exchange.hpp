@@ -19,6 +19,7 @@
 
 #include "mpi/decomposition.hpp"
 #include "mps/solver.hpp"
+#include "neighbour/exchange_boxes.hpp"
 #include "physics/halo_values.hpp"
 
 namespace mps {
@@ -57,10 +58,12 @@ class HaloExchange : public StepHooks {
 
   void set_decomposition(Decomposition d);
   std::vector<long> work_per_rank(const ParticleSet& p) const;
-  void drop_halo(ParticleSet& p);
+  ExchangeBoxes boxes() const;
+  std::vector<std::int64_t> forget_halo();
   long migrate(ParticleSet& p, bool count);
-  void build_halo(ParticleSet& p);
   void rebuild(Solver& solver);
+  template <class State>
+  void rebuild_with(State& state);
   bool halo_due(Solver& solver);
   void resolve_slots(Solver& solver);
   void refresh(Solver& solver, HaloFields fields);
@@ -73,8 +76,9 @@ class HaloExchange : public StepHooks {
   MPI_Comm comm_ = MPI_COMM_NULL;
   int rank_ = 0;
   Decomposition d_;
-  std::vector<int> peers_;       // ascending ranks
-  std::vector<int> peer_index_;  // by rank: its k in peers_, -1 when not a peer
+  std::vector<int> peers_;           // ascending ranks
+  std::vector<int> peer_index_;      // by rank: its k in peers_, -1 when not a peer
+  std::vector<CellBox> peer_boxes_;  // [k]: peers_[k]'s box
   GridGeometry g_;
   std::vector<std::uint8_t> is_halo_;  // by id
   std::vector<int> slot_;              // by id: local index after the latest sort

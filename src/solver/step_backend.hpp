@@ -12,6 +12,7 @@
 #include "mps/solver.hpp"
 #include "physics/halo_values.hpp"
 #include "physics/rigid_motion.hpp"
+#include "solver/particle_exchange.hpp"
 
 namespace mps {
 
@@ -94,6 +95,25 @@ class StepBackend {
   virtual void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) = 0;
   virtual void read_halo(HaloFields fields, std::vector<real>& out) = 0;
   virtual void write_halo(HaloFields fields, const std::vector<real>& in) = 0;
+  // The same run's rebuild where the state lives (solver/particle_exchange.hpp): only
+  // the particles bound for the peers leave, as packed records. Here on the host arrays;
+  // the GPU overrides them.
+  virtual PeerRecords take_for_peers(ExchangeKind kind, const ExchangeBoxes& boxes) {
+    pull_host();
+    PeerRecords out = mps::take_for_peers(local_particles(), kind, boxes);
+    if (kind == ExchangeKind::kMigrate) push_host(true);
+    return out;
+  }
+  virtual void add_records(ExchangeKind kind, const std::vector<unsigned char>& records) {
+    pull_host();
+    mps::add_records(local_particles(), kind, records);
+    push_host(true);
+  }
+  virtual void remove_ids(const std::vector<std::int64_t>& sorted_ids) {
+    pull_host();
+    mps::remove_ids(local_particles(), sorted_ids);
+    push_host(true);
+  }
 };
 
 // The CPU (OpenMP) backend, src/cpu/cpu_backend.cpp.

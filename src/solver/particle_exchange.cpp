@@ -1,0 +1,68 @@
+#include "solver/particle_exchange.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+#include "physics/pair_terms.hpp"
+
+namespace mps {
+
+PeerRecords take_for_peers(ParticleSet& p, ExchangeKind kind, const ExchangeBoxes& boxes) {
+  PeerRecords out(std::size_t(boxes.peers));
+  const auto send = [&](std::size_t i, int k) {
+    std::vector<unsigned char>& to = out[std::size_t(k)];
+    to.resize(to.size() + kParticleRecordBytes);
+    p.pack(i, to.data() + to.size() - kParticleRecordBytes);
+  };
+  if (kind == ExchangeKind::kHalo) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (!is_active(p.type[i])) continue;
+      for (int k = 0; k < boxes.peers; ++k)
+        if (boxes.halo_copy_to(p.position[i], k)) send(i, k);
+    }
+    return out;
+  }
+  std::vector<std::uint8_t> leaving(p.size(), 0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_active(p.type[i])) continue;  // no neighbour stage reads it: it stays
+    const int k = boxes.destination(p.position[i]);
+    if (k < 0) continue;
+    send(i, k);
+    leaving[i] = 1;
+  }
+  p.remove_marked(leaving);
+  return out;
+}
+
+void add_records(ParticleSet& p, ExchangeKind kind, const std::vector<unsigned char>& records) {
+  const std::size_t count = records.size() / kParticleRecordBytes;
+  p.reserve(p.size() + count);
+  for (std::size_t m = 0; m < count; ++m) {
+    p.append_packed(records.data() + m * kParticleRecordBytes);
+    if (kind == ExchangeKind::kHalo && is_fluid(p.type.back()))
+      p.type.back() = kWall, p.body.back() = kFluidCopy;
+  }
+}
+
+void remove_ids(ParticleSet& p, const std::vector<std::int64_t>& sorted_ids) {
+  if (sorted_ids.empty()) return;
+  std::vector<std::uint8_t> drop(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    drop[i] = std::binary_search(sorted_ids.begin(), sorted_ids.end(), p.id[i]);
+  p.remove_marked(drop);
+}
+
+std::int64_t record_id(const unsigned char* record) {
+  static const ParticleSet layout;  // the field list's types, in order
+  std::int64_t id = -1;
+  std::size_t offset = 0;
+  for_each_field(
+      [&](const char* name, const auto& field) {
+        if (std::strcmp(name, "id") == 0) std::memcpy(&id, record + offset, sizeof id);
+        offset += sizeof(field[0]);
+      },
+      layout);
+  return id;
+}
+
+}  // namespace mps
