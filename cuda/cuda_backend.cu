@@ -304,7 +304,8 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
                             cfg_.block_size,
                             cfg_.list_batch,
                             int(cfg_.engine),
-                            timer_.enabled()};
+                            timer_.enabled(),
+                            search_.layout()};
   *h_dt_ = dt;  // the graph's first node copies it to the device
   graphs_[current_].launch(key, stream_, timer_, stages);
 }

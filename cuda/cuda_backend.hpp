@@ -64,6 +64,10 @@ class CudaBackend final : public StepBackend {
   void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override;
   void read_halo(HaloFields fields, std::vector<real>& out) override;
   void write_halo(HaloFields fields, const std::vector<real>& in) override;
+  // The rebuild of a decomposed run on the device (cuda/particle_exchange.cu).
+  PeerRecords take_for_peers(ExchangeKind kind, const ExchangeBoxes& boxes) override;
+  void add_records(ExchangeKind kind, const std::vector<unsigned char>& records) override;
+  void remove_ids(const std::vector<std::int64_t>& sorted_ids) override;
 
   // For benchmarks: the stream every stage runs on, the engine in use, the list for
   // the current order, and the sorts (with list builds) since construction.
@@ -80,6 +84,8 @@ class CudaBackend final : public StepBackend {
 
  private:
   void upload_state();
+  void keep_only(int kept);
+  void particles_resized(std::size_t n);
   void upload_dt(double dt);
   StageArgs args();
   ParticleView device_view();
@@ -108,6 +114,11 @@ class CudaBackend final : public StepBackend {
   std::vector<std::int64_t> ids_;
   DeviceBuffer<int> sent_slots_d_, received_slots_d_;
   DeviceBuffer<real> halo_values_d_;
+  // Its rebuild on the device: the peers' boxes, selected indices, packed records, ids.
+  DeviceBuffer<CellBox> peer_boxes_d_;
+  DeviceBuffer<int> exchange_index_d_;
+  DeviceBuffer<unsigned char> records_d_;
+  DeviceBuffer<std::int64_t> ids_d_;
   StepReductions reductions() { return {reductions_d_.get(), d_reductions_out_}; }
   NeighbourSearch search_;
   // Pinned host dt, copied to the device by the step's first node.

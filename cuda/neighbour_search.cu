@@ -15,6 +15,7 @@ NeighbourSearch::NeighbourSearch(const BucketGrid& grid, double skin_fraction, c
 }
 
 void NeighbourSearch::resize(int n) {
+  ++layout_;
   sorter_ = std::make_unique<BucketSorter>(n, grid_.num_buckets());
   tiles_.resize(grid_.geometry(), n);
   sorted_pos_.resize(std::size_t(n));
@@ -80,8 +81,14 @@ StageGraph::Key NeighbourSearch::rebuild_key(const DeviceParticles& from, int n,
   const bool listed = cfg.engine == Engine::kList;
   // The engine and the list builder in one number: both choose the captured launches.
   const int launches = kListBuilders * int(cfg.engine) + int(cfg.list_builder);
-  return {from.position.get(),           listed ? list_.entries() : nullptr, n,
-          listed ? list_.capacity() : 0, listed ? int(list_.compact()) : 0,  launches};
+  return {from.position.get(),
+          listed ? list_.entries() : nullptr,
+          n,
+          listed ? list_.capacity() : 0,
+          listed ? int(list_.compact()) : 0,
+          launches,
+          false,
+          layout_};
 }
 
 ParticleView NeighbourSearch::sorted_view(DeviceParticles& to, int n) {

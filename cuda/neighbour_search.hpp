@@ -63,6 +63,9 @@ class NeighbourSearch {
   const NeighbourList& list() const { return list_; }
   NeighbourList& list() { return list_; }
   long sort_count() const { return sort_count_; }
+  // Counts resize() calls: the particle arrays may have moved (graphs key on it, since a
+  // freed address can come back for a buffer of the same size).
+  long layout() const { return layout_; }
   std::size_t bytes_per_particle(const EngineConfig& cfg) const;
   // Lists hold the particles within the bucket side.
   real list_radius() const { return real(grid_.side()); }
@@ -79,6 +82,7 @@ class NeighbourSearch {
   DeviceBuffer<Vec4> sorted_pos_;
   bool rebuild_ = true, list_stale_ = true, kept_ = false, tiles_cut_ = false;
   long sort_count_ = 0;
+  long layout_ = 0;
 };
 
 }  // namespace mps::cuda
