@@ -21,6 +21,7 @@
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, VSETS,
 #          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
 #          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
+#          MPI_LONG_RANKS, MPI_LONG_STEPS (longer MPI runs, slots path: ranks, steps),
 #          MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
 #          out, of: tests tts skins profile bench sanitize wavemaker)
 set -uo pipefail
@@ -63,6 +64,18 @@ if [ "${MPI:-0}" = 1 ]; then
         "$(grep -E '^halo ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
         "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" | tee -a "$OUT/mpi_runs.txt"
     done
+  done
+  for r in ${MPI_LONG_RANKS:-}; do  # past the calm start: the violent phase rebuilds often
+    s0=$EPOCHREALTIME
+    timeout 60 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$B/mpsflow" run cases/dambreak.toml \
+      --backend cuda --steps ${MPI_LONG_STEPS:-3000} --out /tmp/mpil_$r --overwrite --quiet \
+      > "$OUT/mpil_$r.txt" 2>&1
+    rc=$?; e0=$EPOCHREALTIME
+    cp /tmp/mpil_$r/run.log "$OUT/mpil_$r.log" 2>/dev/null
+    printf 'ranks %d slots %s steps rc %d wall %.3f s | %s | %s | %s\n' $r "${MPI_LONG_STEPS:-3000}" $rc \
+      "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/mpil_$r/run.log | cut -c11-)" \
+      "$(grep -E '^halo ' /tmp/mpil_$r/run.log | cut -c11-)" \
+      "$(grep -E '^rebuilds' /tmp/mpil_$r/run.log | cut -c11-)" | tee -a "$OUT/mpi_runs.txt"
   done
   el mpi_runs
 fi
