@@ -67,6 +67,14 @@ class KeptHaloBackend final : public StepBackend {
   }
   void read_halo(HaloFields f, std::vector<real>& out) override { b_->read_halo(f, out); }
   void write_halo(HaloFields f, const std::vector<real>& in) override { b_->write_halo(f, in); }
+  std::shared_ptr<ParticleCopy> copy_particles() override { return b_->copy_particles(); }
+  PeerRecords take_for_peers(ExchangeKind k, const ExchangeBoxes& b) override {
+    return b_->take_for_peers(k, b);
+  }
+  void add_records(ExchangeKind k, const std::vector<unsigned char>& r) override {
+    b_->add_records(k, r);
+  }
+  void remove_ids(const std::vector<std::int64_t>& ids) override { b_->remove_ids(ids); }
 
  private:
   std::unique_ptr<StepBackend> b_;
