@@ -43,14 +43,14 @@ fi
 skip() { [[ " ${SKIP:-} " == *" $1 "* ]]; }
 if [ "${MPI:-0}" = 1 ]; then
   mpi=(mpirun --oversubscribe --allow-run-as-root)
-  for np in 2 4; do
+  for np in ${MPI_NPS:-2 4}; do
     timeout 80 "${mpi[@]}" -np $np "$B/tests/mpi/mps_tests_mpi" --gtest_filter='*OnOneSharedGpu*' \
       > "$OUT/gtest_mpi_gpu_$np.txt" 2>&1
     echo "MPI GPU tests, $np ranks: rc=$?"
     grep -E "OK \]|FAILED|SKIPPED|step|after" "$OUT/gtest_mpi_gpu_$np.txt" | head -40
   done
   el mpi_tests
-  for r in 1 2 4; do
+  for r in ${MPI_RUN_RANKS:-1 2 4}; do
     for h in slots state; do
       [ $r = 1 ] && [ $h = state ] && continue
       s0=$EPOCHREALTIME
