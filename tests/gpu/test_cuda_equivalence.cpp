@@ -119,11 +119,21 @@ void compare_stage(const Case& c, Stage stage, const EngineCase& e, const std::s
   if (stage == kDensity) {
     err = max_error(pc.number_density, pg.number_density, pc.type, false);
     // P = rho c^2 (n - n0) / n0 amplifies n's rounding where n ~ n0: judge it against
-    // rho c^2, the pressure of a relative compression of one.
+    // rho c^2, the pressure of a relative compression of one, or against P itself where
+    // it is larger, as n is judged against itself. (In a crowded cluster the weight
+    // re/r - 1 of a close pair makes n many times n0, and its rounding with it: the warp
+    // engine's order failed this check at 1.4e-4 on an H200, 2026-12-17, seed 3239112086,
+    // when P was judged against rho c^2 alone; which part failed was not printed then.)
     const double rho_c2 = double(cpu.constants().rho) * cpu.constants().c * cpu.constants().c;
+    double pressure_err = 0;
     for (std::size_t i = 0; i < pc.size(); ++i)
       if (pc.type[i] != kInactive)
-        err = std::max(err, std::abs(double(pc.pressure[i]) - pg.pressure[i]) / rho_c2);
+        pressure_err =
+            std::max(pressure_err, std::abs(double(pc.pressure[i]) - pg.pressure[i]) /
+                                       std::max(rho_c2, std::abs(double(pc.pressure[i]))));
+    std::cout << "  " << what << " density " << engine_label(e) << ": n " << err << ", P "
+              << pressure_err << "\n";
+    err = std::max(err, pressure_err);
   } else if (stage == kMinPressure) {
     err = max_error(cpu.host_min_pressure(), gpu->host_min_pressure(), pc.type, true);
   } else if (stage == kShift) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <optional>
 #include <random>
@@ -29,7 +30,9 @@ struct RandomOptions {
   bool at_edge = false;       // 2 % at the domain's lower and (just inside) upper faces
 };
 
+// A new seed each run (printed with every result), or MPS_TEST_SEED's to repeat one.
 inline std::uint32_t fresh_seed() {
+  if (const char* fixed = std::getenv("MPS_TEST_SEED")) return std::uint32_t(std::stoul(fixed));
   std::random_device device;
   return device();
 }
