@@ -36,7 +36,7 @@ el() { echo "[t=$(($(date +%s) - T0)) s] $*"; }
 [ -e "$SOURCE_DIR" ] || { mkdir -p "$(dirname "$SOURCE_DIR")" && ln -s "$PWD" "$SOURCE_DIR"; }
 nvidia-smi --query-gpu=name,driver_version,clocks.sm --format=csv,noheader
 lscpu | grep "Model name"
-if ! "$B/mpsflow" 2>&1 | grep -q usage; then
+if ! "$B/mpsflow" --help > /dev/null 2>&1; then  # exits 0 where it runs (no arguments: 1)
   echo "the prebuilt mpsflow does not run here:"; "$B/mpsflow" 2>&1 | head -3
   ldd "$B/mpsflow" | grep "not found"; exit 3
 fi
