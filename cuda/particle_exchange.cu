@@ -111,15 +111,7 @@ void CudaBackend::remove_ids(const std::vector<std::int64_t>& sorted_ids) {
   keep_only(select_indices(
       n(), exchange_index_d_.get(),
       [=] __host__ __device__(int i) -> bool {
-        long lo = 0, hi = listed;  // lower bound of id[i] in ids
-        while (lo < hi) {
-          const long mid = (lo + hi) / 2;
-          if (ids[mid] < id[i])
-            lo = mid + 1;
-          else
-            hi = mid;
-        }
-        return lo == listed || ids[lo] != id[i];
+        return !thrust::binary_search(thrust::seq, ids, ids + listed, id[i]);
       },
       stream_));
 }

@@ -449,7 +449,7 @@ class BackgroundWriter {
   // Calls write with the copy on the writer's thread, which waits for the copy (a GPU's
   // arrives while the solver steps on); done runs there once the file is on disk.
   void write(std::shared_ptr<ParticleCopy> p, std::function<void(const ParticleSet&)> write,
-             std::function<void()> done) {
+             std::function<void()> done = {}) {
     job_ = std::async(std::launch::async,
                       [p = std::move(p), write = std::move(write), done = std::move(done)] {
                         try {
@@ -457,7 +457,7 @@ class BackgroundWriter {
                         } catch (const std::exception& e) {
                           return std::string(e.what());
                         }
-                        done();
+                        if (done) done();
                         return std::string();
                       });
   }
@@ -661,8 +661,7 @@ class Run {
     const std::shared_ptr<ParticleCopy> all = step_copy();
     if (probes_) {
       const double t = s_.time();
-      probe_worker_->write(
-          all, [this, t](const ParticleSet& p) { probes_->sample(t, p); }, [] {});
+      probe_worker_->write(all, [this, t](const ParticleSet& p) { probes_->sample(t, p); });
     }
     while (next_probe_ <= s_.time() + eps) next_probe_ += c_.run.probe_interval;
   }
@@ -701,8 +700,8 @@ class Run {
       error = w_.root() ? background_->wait() : "";
       copy = step_copy();
       if (w_.root() && error.empty())
-        background_->write(
-            copy, [this, state](const ParticleSet& p) { checkpoints_->write(p, state); }, [] {});
+        background_->write(copy,
+                           [this, state](const ParticleSet& p) { checkpoints_->write(p, state); });
     }
     if (!agree(w_, error)) {
       outcome_ = "error: " + error;

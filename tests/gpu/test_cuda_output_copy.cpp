@@ -3,7 +3,6 @@
 // copy was taken, bit for bit, however many steps, sorts and copies come after.
 #include <gtest/gtest.h>
 
-#include <cstring>
 #include <future>
 #include <memory>
 #include <string>
@@ -11,30 +10,14 @@
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
+#include "support/particle_compare.hpp"
 
 namespace mps {
 namespace {
 
-// Every field of a and b, bit for bit ("" when equal).
-std::string difference(const ParticleSet& a, const ParticleSet& b) {
-  if (a.size() != b.size())
-    return "sizes " + std::to_string(a.size()) + " and " + std::to_string(b.size());
-  std::string out;
-  for_each_field(
-      [&](const char* name, const auto& x, const auto& y) {
-        if (out.empty() && std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) != 0)
-          out = std::string("field ") + name + " differs";
-      },
-      a, b);
-  return out;
-}
+using testing::field_difference;
 
-class CudaOutputCopy : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
-  }
-};
+class CudaOutputCopy : public testing::GpuTest {};
 
 TEST_F(CudaOutputCopy, CopyIsTheStateWhenTakenWhileTheSolverStepsOn) {
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
@@ -53,16 +36,16 @@ TEST_F(CudaOutputCopy, CopyIsTheStateWhenTakenWhileTheSolverStepsOn) {
   for (int k = 0; k < 50; ++k) s->step();
   // get() from another thread, as the snapshot writer calls it.
   auto got = std::async(std::launch::async, [&] { return first->get(); });
-  EXPECT_EQ(difference(*got.get(), first_state), "");
-  EXPECT_EQ(difference(*second->get(), second_state), "");
-  EXPECT_EQ(difference(*first->get(), first_state), "") << "the first copy was overwritten";
+  EXPECT_EQ(field_difference(*got.get(), first_state), "");
+  EXPECT_EQ(field_difference(*second->get(), second_state), "");
+  EXPECT_EQ(field_difference(*first->get(), first_state), "") << "the first copy was overwritten";
   // Once both are dropped their host sets serve again, with the same result.
   first.reset();
   second.reset();
   s->update_output_fields();
   const ParticleSet third_state = s->host_particles();
   const std::shared_ptr<ParticleCopy> third = s->copy_particles();
-  EXPECT_EQ(difference(*third->get(), third_state), "");
+  EXPECT_EQ(field_difference(*third->get(), third_state), "");
 }
 
 }  // namespace

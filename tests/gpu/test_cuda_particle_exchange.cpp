@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <string>
 #include <vector>
 
@@ -15,29 +14,14 @@
 #include "mps/solver.hpp"
 #include "neighbour/bucket_grid.hpp"
 #include "solver/step_backend.hpp"
+#include "support/particle_compare.hpp"
 
 namespace mps {
 namespace {
 
-std::string difference(const ParticleSet& a, const ParticleSet& b) {
-  if (a.size() != b.size())
-    return "sizes " + std::to_string(a.size()) + " and " + std::to_string(b.size());
-  std::string out;
-  for_each_field(
-      [&](const char* name, const auto& x, const auto& y) {
-        if (out.empty() && std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) != 0)
-          out = std::string("field ") + name + " differs";
-      },
-      a, b);
-  return out;
-}
+using testing::field_difference;
 
-class CudaParticleExchange : public ::testing::Test {
- protected:
-  void SetUp() override {
-    if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
-  }
-};
+class CudaParticleExchange : public testing::GpuTest {};
 
 // The grid cut along x into three boxes: this rank the middle one, the peers on each
 // side, so that the dam break's water column crosses both cuts.
@@ -58,7 +42,7 @@ TEST_F(CudaParticleExchange, RecordsAndRemainingParticlesMatchTheCpu) {
   const auto both = [&](auto&& op) {
     const auto a = op(cpu->backend());
     const auto b = op(gpu->backend());
-    EXPECT_EQ(difference(cpu->host_particles(), gpu->host_particles()), "");
+    EXPECT_EQ(field_difference(cpu->host_particles(), gpu->host_particles()), "");
     return std::make_pair(a, b);
   };
   // Halo copies: the records per peer, and nothing removed.

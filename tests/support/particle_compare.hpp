@@ -1,0 +1,37 @@
+// Bit-for-bit comparison of particle sets, and the fixture of tests that need a GPU.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+
+#include "mps/cuda_backend.hpp"
+#include "mps/particles.hpp"
+
+namespace mps::testing {
+
+// "" when a and b hold the same particles in the same order, every field bit for bit;
+// else what differs first.
+inline std::string field_difference(const ParticleSet& a, const ParticleSet& b) {
+  if (a.size() != b.size())
+    return "sizes " + std::to_string(a.size()) + " and " + std::to_string(b.size());
+  std::string out;
+  for_each_field(
+      [&](const char* name, const auto& x, const auto& y) {
+        if (out.empty() && std::memcmp(x.data(), y.data(), x.size() * sizeof(x[0])) != 0)
+          out = std::string("field ") + name + " differs";
+      },
+      a, b);
+  return out;
+}
+
+// Skips visibly where no GPU is found.
+class GpuTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
+  }
+};
+
+}  // namespace mps::testing
