@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "mps/cuda_backend.hpp"
+#include "physics/pair_terms.hpp"
 
 namespace mps {
 
@@ -117,6 +118,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   reductions_d_.resize(4);
   MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
   timer_.enable(options.profile_stages);
+  search_.list().set_lists_dummies(needs_neighbours(kDummy, k_));
   upload_state();
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }

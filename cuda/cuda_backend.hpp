@@ -79,6 +79,7 @@ class CudaBackend final : public StepBackend {
   // For benchmarks and tests: the grid, the current device particles and the ping-pong
   // side the next sort gathers into (free until then).
   const BucketGrid& grid() const { return grid_; }
+  const NeighbourSearch& search() const { return search_; }
   DeviceParticles& device_particles() { return arrays_[current_]; }
   DeviceParticles& spare_particles() { return arrays_[1 - current_]; }
 

@@ -148,6 +148,7 @@ class SpareSearch {
         n_(int(gpu.device_particles().pos4.size())),
         search_(gpu.grid(), 0, gpu.stream()) {
     search_.resize(n_);
+    search_.list().set_lists_dummies(gpu.search().list().lists_dummies());  // as the solver
     cfg_.engine = Engine::kList;
   }
   void sort() { search_.sort(gpu_.device_particles(), n_, stream()); }

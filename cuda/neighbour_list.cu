@@ -30,6 +30,12 @@ struct ListAppend {
   int pitch, capacity;
   real radius2;
   int* too_far;
+  bool dummies;  // whether dummy particles get lists (needs_neighbours)
+  // Whether the particle at self (its type in w) gets a list.
+  __device__ __forceinline__ bool lists(const Vec4& self) const {
+    const auto type = static_cast<std::int8_t>(self.w);
+    return has_own_density(type) || (dummies && type == kDummy);
+  }
   // Into i's list in place: entries[i + k pitch].
   __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
                                              int& found) const {
@@ -55,17 +61,18 @@ __device__ __forceinline__ void record_most(int most, int* stats) {
 // thread engine's walk: consecutive threads share a bucket and so load the same
 // candidates (broadcasts from L1). Inactive particles (the sentinel bucket) list nothing.
 // Particle i's walk, add(self, j, o, found) per candidate; writes and returns its count
-// (0 past the end and for inactive particles). Both thread builders walk through it.
-template <class Add>
-__device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBuckets& g, int i,
-                                             int* count, Add add) {
+// (0 past the end, for inactive particles and for those no stage sums for). Both thread
+// builders walk through it.
+template <class Entry, class Add>
+__device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBuckets& g,
+                                             const ListAppend<Entry>& append, int i, int* count,
+                                             Add add) {
   int found = 0;
   if (i >= g.num_particles) return found;
   const int b = g.bucket_of_particle[i];
-  if (b < g.num_buckets) {
-    const Vec4 self = pos4[i];
+  const Vec4 self = pos4[i];
+  if (b < g.num_buckets && append.lists(self))
     for_each_candidate(g, b, [&](int j) { add(self, j, pos4[j], found); });
-  }
   count[i] = found;
   return found;
 }
@@ -75,7 +82,7 @@ __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
                                              ListAppend<Entry> append, int* count, int* stats) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   const int found = walk_particle(
-      pos4, g, i, count,
+      pos4, g, append, i, count,
       [&](const Vec4& self, int j, const Vec4& o, int& hits) { append(i, self, j, o, hits); });
   record_most(found, stats);
 }
@@ -94,7 +101,7 @@ __global__ void build_list_by_threads_staged_kernel(const Vec4* pos4, DeviceBuck
   Entry* staged = reinterpret_cast<Entry*>(staging_bytes);
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   const int found =
-      walk_particle(pos4, g, i, count, [&](const Vec4& self, int j, const Vec4& o, int& hits) {
+      walk_particle(pos4, g, append, i, count, [&](const Vec4& self, int j, const Vec4& o, int& hits) {
         append.to(staged + threadIdx.x, int(blockDim.x), i, self, j, o, hits);
       });
   const int kept = min(found, append.capacity);
@@ -123,7 +130,7 @@ __global__ void build_list_by_tiles_kernel(const Vec4* pos4, DeviceBuckets g,
         self = pos4[i];
         self_index = i;
         found = 0;
-        return true;
+        return append.lists(self);
       },
       [&](int j, const Vec4& o) { append(self_index, self, j, o, found); },
       [&](int i) {
@@ -187,11 +194,11 @@ void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real r
   const real radius2 = radius * radius;
   if (compact_)
     launch_builder(builder, p.pos4, g,
-                   ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1},
+                   ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},
                    count_.get(), stats_.get(), stream);
   else
     launch_builder(builder, p.pos4, g,
-                   ListAppend<int>{index_.get(), n, capacity_, radius2, stats_.get() + 1},
+                   ListAppend<int>{index_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},
                    count_.get(), stats_.get(), stream);
   stats_.download(h_stats_, 2, stream);
 }

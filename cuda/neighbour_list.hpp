@@ -36,6 +36,10 @@ class NeighbourList {
               cudaStream_t stream);
   bool complete(int n, cudaStream_t stream);
   static constexpr int kInitialCapacity = 64;
+  // Whether dummy particles get lists (needs_neighbours: only where a stage sums for
+  // them); fluid and wall particles always do.
+  void set_lists_dummies(bool on) { dummies_ = on; }
+  bool lists_dummies() const { return dummies_; }
 
   DeviceList view() const;
   // The entries' storage, in whichever form is in use (identifies the list's memory).
@@ -53,7 +57,7 @@ class NeighbourList {
 
  private:
   int capacity_ = kInitialCapacity, pitch_ = 0;
-  bool compact_ = false, asked_compact_ = false;
+  bool compact_ = false, asked_compact_ = false, dummies_ = true;
   DeviceBuffer<int> count_, index_, stats_;
   DeviceBuffer<short> offset_;
   int* h_stats_ = nullptr;  // pinned

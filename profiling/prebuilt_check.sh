@@ -22,7 +22,8 @@
 #          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
 #          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
 #          MPI_LONG_RANKS, MPI_LONG_STEPS (longer MPI runs, slots path: ranks, steps),
-#          MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
+#          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T (obstacle3d at these spacings: the
+#          largest runs), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
 #          out, of: tests tts skins profile bench sanitize wavemaker)
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -161,6 +162,22 @@ if [ "${SCALING:-0}" = 1 ]; then  # the CPU: strong and weak scaling on this hos
   done
   el cpu_scaling
 fi
+for s in ${BIG_SPACING:-}; do  # the largest runs: generation, upload, steps; peak GPU memory
+  nvidia-smi --query-gpu=memory.used --format=csv,noheader,nounits -lms 250 > /tmp/big_mem.txt &
+  smi=$!
+  s0=$EPOCHREALTIME
+  timeout "${BIG_T:-200}" "$B/mpsflow" run cases/obstacle3d.toml --backend cuda \
+    --engine "${BIG_ENGINE:-list}" --steps "${BIG_STEPS:-20}" --set particles.spacing="$s" \
+    --set output.interval=100 --out /tmp/big --overwrite --quiet > "$OUT/big_$s.txt" 2>&1
+  rc=$?; e0=$EPOCHREALTIME
+  kill $smi; wait $smi 2>/dev/null
+  printf 'obstacle3d l0 %s, %s, rc %d, wall %.1f s, peak GPU memory %s MiB | %s | %s | %s\n' "$s" \
+    "${BIG_ENGINE:-list}" $rc "$(python3 -c "print($e0 - $s0)")" "$(sort -n /tmp/big_mem.txt | tail -1)" \
+    "$(grep -E '^particles' /tmp/big/run.log | cut -c11-)" "$(grep -E '^setup ' /tmp/big/run.log | cut -c11-)" \
+    "$(grep -E '^step ' /tmp/big/run.log | cut -c11-)" | tee -a "$OUT/big.txt"
+  cp /tmp/big/run.log "$OUT/big_$s.log" 2>/dev/null; rm -rf /tmp/big
+  el big
+done
 if ! skip wavemaker; then  # the long GPU test (5 and 2.5 mm flumes), on its own
   timeout 150 "$B/tests/mps_tests_gpu" --gtest_filter='CudaWavemaker.*' > "$OUT/gtest_wavemaker.txt" 2>&1
   echo "wave maker GPU test rc=$?"; grep -E "OK \]|FAILED|l0|gauge|theory" "$OUT/gtest_wavemaker.txt" | head -20

@@ -28,7 +28,7 @@ void density_rows(const ParticleView& p, const StageConstants& k, const BucketVi
       const real *x = staged.x.data(), *y = staged.y.data(), *z = staged.z.data();
       const unsigned char* active = staged.counts.data();
       for (int i = target.first; i < target.first + target.count; ++i) {
-        if (!soa.counts[i]) continue;
+        if (!has_own_density(p.type[i])) continue;
         const real xi = soa.x[i], yi = soa.y[i], zi = soa.z[i];
         real acc = 0;
 #pragma omp simd reduction(+ : acc)
@@ -37,7 +37,7 @@ void density_rows(const ParticleView& p, const StageConstants& k, const BucketVi
           acc += density_pair<W>(dx * dx + dy * dy + dz * dz, active[j] != 0, re);
         }
         p.number_density[i] = acc;
-        p.pressure[i] = p.type[i] == kDummy ? real(0) : pressure_from_density(acc, k);
+        p.pressure[i] = pressure_from_density(acc, k);
       }
     }
   }

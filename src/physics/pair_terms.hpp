@@ -145,6 +145,20 @@ MPS_HD bool is_pressure_neighbour(std::int8_t t, const StageConstants& k) {
   return is_momentum_neighbour(t) || (t == kDummy && k.wall_extrapolation);
 }
 
+// Particles with a number density and a pressure of their own: dummies only count in
+// their neighbours' sums and carry P = 0 (or an extrapolated pressure), so none of their
+// own is summed (a third of the dam break's particles).
+MPS_HD bool has_own_density(std::int8_t t) {
+  return t == kFluid || t == kWall;
+}
+
+// Particles some stage sums over neighbours for, so those a neighbour list serves: fluid
+// and walls; dummies where their pressure is extrapolated from the fluid or the
+// continuity model advances their density.
+MPS_HD bool needs_neighbours(std::int8_t t, const StageConstants& k) {
+  return has_own_density(t) || (t == kDummy && (k.wall_extrapolation || k.continuity));
+}
+
 // Equation of state: P = c^2 rho (n - n0) / n0, clipped at zero where asked.
 MPS_HD real pressure_from_density(real n, const StageConstants& k) {
   real p = k.c * k.c * k.rho * (n - k.n0_density) / k.n0_density;
@@ -198,7 +212,7 @@ struct NumberDensityTerm {
   };
   using Acc = real;
 
-  MPS_HD bool applies(int i) const { return is_active(p.type[i]); }
+  MPS_HD bool applies(int i) const { return has_own_density(p.type[i]); }
   MPS_HD Self self(int i) const { return {p.pos[i], p.type[i]}; }
   MPS_HD Other other(int j) const {
     const Point q = point_of(p, j);
@@ -207,9 +221,9 @@ struct NumberDensityTerm {
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     acc += density_pair<W>(norm2(o.r - s.r), is_active(o.type), k.re_density);
   }
-  MPS_HD void finish(int i, const Self& s, Acc acc) const {
+  MPS_HD void finish(int i, const Self&, Acc acc) const {
     p.number_density[i] = acc;
-    p.pressure[i] = s.type == kDummy ? real(0) : pressure_from_density(acc, k);
+    p.pressure[i] = pressure_from_density(acc, k);
   }
 };
 

@@ -33,6 +33,14 @@ Solver::Solver(BackendFactory make_backend, const PhysicsParams& params, Particl
       time_(start.time),
       step_(start.step),
       dt_(start.dt) {
+  // No stage sums a dummy's own density (has_own_density): they start at zero, so the
+  // output never shows a value carried in from elsewhere (an extrapolated pressure is
+  // recomputed every step).
+  for (std::size_t i = 0; i < particles.size(); ++i)
+    if (particles.type[i] == kDummy && !k_.continuity) {
+      particles.number_density[i] = 0;
+      if (!k_.wall_extrapolation) particles.pressure[i] = 0;
+    }
   if (!(dt_ > 0))
     dt_ = next_dt(
         std::max(max_fluid_speed(host_view(particles)), real(max_solid_speed(params_, time_))));

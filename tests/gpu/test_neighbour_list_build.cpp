@@ -18,6 +18,8 @@
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
+#include "physics/lattice.hpp"
+#include "physics/pair_terms.hpp"
 #include "solver/engine_table.hpp"
 #include "support/random_particles.hpp"
 
@@ -69,14 +71,15 @@ std::vector<std::size_t> index_by_id(const ParticleSet& p) {
   return where;
 }
 
-// Brute force, by id: every active particle's active neighbours closer than
+// Brute force, by id: every listed particle's active neighbours closer than
 // radius (1 - kBorder), and those within radius (1 + kBorder), ids ascending. A sweep
-// over the particles in x order, so no bucket is involved.
+// over the particles in x order, so no bucket is involved. Listed: the particles some
+// stage sums for (needs_neighbours; the others' lists are empty).
 struct BruteLists {
   std::vector<std::vector<std::int64_t>> sure, maybe;
 };
 
-BruteLists brute_force_lists(const ParticleSet& p, double radius) {
+BruteLists brute_force_lists(const ParticleSet& p, double radius, const StageConstants& k) {
   const double inner = radius * radius * (1 - kBorder), outer = radius * radius * (1 + kBorder);
   std::vector<std::size_t> by_x(p.size());
   std::iota(by_x.begin(), by_x.end(), std::size_t(0));
@@ -97,8 +100,8 @@ BruteLists brute_force_lists(const ParticleSet& p, double radius) {
       if (r2 >= outer) continue;
       for (auto* lists : {&b.maybe, r2 < inner ? &b.sure : nullptr}) {
         if (!lists) continue;
-        (*lists)[std::size_t(p.id[i])].push_back(p.id[j]);
-        (*lists)[std::size_t(p.id[j])].push_back(p.id[i]);
+        if (needs_neighbours(p.type[i], k)) (*lists)[std::size_t(p.id[i])].push_back(p.id[j]);
+        if (needs_neighbours(p.type[j], k)) (*lists)[std::size_t(p.id[j])].push_back(p.id[i]);
       }
     }
   }
@@ -167,7 +170,8 @@ void check_builders(const Case& c, const std::string& what) {
   for (std::size_t v = 1; v < lists.size(); ++v)
     EXPECT_TRUE(lists[v] == lists[0])
         << what << ": " << names[v] << " lists differ from " << names[0];
-  expect_matches_brute_force(lists[0], brute_force_lists(p, radius), what + ", threads compact");
+  expect_matches_brute_force(lists[0], brute_force_lists(p, radius, make_stage_constants(c.physics)),
+                             what + ", threads compact");
 }
 
 TEST_F(GpuListBuild, ThreadAndTileBuildersListBruteForceNeighboursOnViolentDamBreaks) {

@@ -84,12 +84,13 @@ inline V3 separation(const ParticleSet& p, std::size_t i, std::size_t j, double&
 
 }  // namespace detail
 
-// Number density of every active particle (neighbours: all active types).
+// Number density of every fluid and wall particle (neighbours: all active types). A
+// dummy has none of its own (P = 0): NaN, not compared.
 inline std::vector<double> oracle_density(const ParticleSet& p, const PhysicsParams& prm) {
   const double re = prm.re_density * prm.l0;
   std::vector<double> n(p.size(), detail::kNaN);
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (p.type[i] == kInactive) continue;
+    if (p.type[i] == kInactive || p.type[i] == kDummy) continue;
     double sum = 0;
     for (std::size_t j = 0; j < p.size(); ++j) {
       if (p.type[j] == kInactive || !detail::within(p, i, j, re)) continue;
