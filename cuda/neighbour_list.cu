@@ -100,8 +100,8 @@ __global__ void build_list_by_threads_staged_kernel(const Vec4* pos4, DeviceBuck
   extern __shared__ __align__(16) unsigned char staging_bytes[];
   Entry* staged = reinterpret_cast<Entry*>(staging_bytes);
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
-  const int found =
-      walk_particle(pos4, g, append, i, count, [&](const Vec4& self, int j, const Vec4& o, int& hits) {
+  const int found = walk_particle(
+      pos4, g, append, i, count, [&](const Vec4& self, int j, const Vec4& o, int& hits) {
         append.to(staged + threadIdx.x, int(blockDim.x), i, self, j, o, hits);
       });
   const int kept = min(found, append.capacity);
@@ -193,9 +193,10 @@ void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real r
   MPS_CUDA_CHECK(cudaMemsetAsync(stats_.get(), 0, 2 * sizeof(int), stream));
   const real radius2 = radius * radius;
   if (compact_)
-    launch_builder(builder, p.pos4, g,
-                   ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},
-                   count_.get(), stats_.get(), stream);
+    launch_builder(
+        builder, p.pos4, g,
+        ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},
+        count_.get(), stats_.get(), stream);
   else
     launch_builder(builder, p.pos4, g,
                    ListAppend<int>{index_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},

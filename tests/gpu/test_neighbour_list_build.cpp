@@ -170,7 +170,8 @@ void check_builders(const Case& c, const std::string& what) {
   for (std::size_t v = 1; v < lists.size(); ++v)
     EXPECT_TRUE(lists[v] == lists[0])
         << what << ": " << names[v] << " lists differ from " << names[0];
-  expect_matches_brute_force(lists[0], brute_force_lists(p, radius, make_stage_constants(c.physics)),
+  expect_matches_brute_force(lists[0],
+                             brute_force_lists(p, radius, make_stage_constants(c.physics)),
                              what + ", threads compact");
 }
 
