@@ -77,10 +77,12 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.list_compact = e.list_compact;
   cfg.list_builder = e.list_builder;
   cfg.least_pressure_first = e.least_pressure_first;
+  cfg.list_lanes = e.list_lanes;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
-  if (cfg.engine == Engine::kWarp && cfg.block_size % 32 != 0)
-    throw std::runtime_error("engine warp: --block-size must be a multiple of 32, at most 1024");
+  if ((cfg.engine == Engine::kWarp || cfg.list_lanes > 1) && cfg.block_size % 32 != 0)
+    throw std::runtime_error(std::string("engine ") + e.name +
+                             ": --block-size must be a multiple of 32, at most 1024");
   return cfg;
 }
 
@@ -305,7 +307,7 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
                             n(),
                             cfg_.block_size,
                             cfg_.list_batch,
-                            int(cfg_.engine),
+                            launch_variant(cfg_),
                             timer_.enabled(),
                             search_.layout()};
   *h_dt_ = dt;  // the graph's first node copies it to the device

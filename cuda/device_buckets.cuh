@@ -56,7 +56,14 @@ struct EngineConfig {
   bool list_compact = true;  // list engine: 16-bit offsets where they fit
   ListBuilder list_builder = kDefaultListBuilder;
   bool least_pressure_first = false;  // see EngineEntry
+  int list_lanes = 1;                 // see EngineEntry
 };
+
+// Everything of the configuration that chooses a pass's kernels, in one number (a
+// captured step replays only while it is the same).
+inline int launch_variant(const EngineConfig& cfg) {
+  return int(cfg.engine) + 16 * (cfg.list_lanes + 16 * int(cfg.least_pressure_first));
+}
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:
 // only an engine that gives each particle one thread can walk its neighbours twice.

@@ -206,13 +206,53 @@ __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   });
 }
 
-template <int kBatch, class Term>
+// kLanes lanes per particle: lane l of a particle's group walks its entries l, l + kLanes,
+// ..., and the group combines its sums by warp shuffles. The same list then has kLanes
+// times the loads in flight, and a pass over the fluid alone fills more of the GPU's
+// threads. Every lane reaches the shuffles (no early return).
+template <int kBatch, int kLanes, class Entry, class Term>
+__global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entries) {
+  static_assert(kLanes > 1 && 32 % kLanes == 0, "a particle's lanes lie within one warp");
+  using Other = typename Term::Other;
+  const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
+  const int i = t / kLanes, lane = t % kLanes;
+  const bool mine = i < g.num_particles && term.applies(i);
+  const int n = mine ? g.list.count[i] : 0;
+  const std::size_t stride = std::size_t(kLanes) * std::size_t(g.list.pitch);
+  typename Term::Self self{};
+  if (mine) self = term.self(i);
+  typename Term::Acc acc{};
+  const Entry* next = entries + (mine ? i + std::size_t(lane) * g.list.pitch : 0);
+  int k = lane;
+  for (; k + (kBatch - 1) * kLanes < n; k += kBatch * kLanes, next += kBatch * stride) {
+    Entry e[kBatch];
+#pragma unroll
+    for (int b = 0; b < kBatch; ++b) e[b] = next[b * stride];
+    Other o[kBatch];
+#pragma unroll
+    for (int b = 0; b < kBatch; ++b) o[b] = term.other(list_neighbour(i, e[b]));
+#pragma unroll
+    for (int b = 0; b < kBatch; ++b) term.add(acc, self, o[b]);
+  }
+  for (; k < n; k += kLanes, next += stride) term.add(acc, self, term.other(list_neighbour(i, *next)));
+  for (int m = 1; m < kLanes; m <<= 1) shuffle_combine(acc, m);
+  if (mine && lane == 0) term.finish(i, self, acc);
+}
+
+template <int kBatch, int kLanes, class Term>
 void launch_list(const Term& term, const DeviceBuckets& g, int block, cudaStream_t stream) {
-  const int grid = (g.num_particles + block - 1) / block;
-  if (g.list.offset != nullptr)
-    list_kernel<kBatch><<<grid, block, 0, stream>>>(term, g, g.list.offset);
-  else
-    list_kernel<kBatch><<<grid, block, 0, stream>>>(term, g, g.list.index);
+  const int grid = int((std::int64_t(g.num_particles) * kLanes + block - 1) / block);
+  if constexpr (kLanes == 1) {
+    if (g.list.offset != nullptr)
+      list_kernel<kBatch><<<grid, block, 0, stream>>>(term, g, g.list.offset);
+    else
+      list_kernel<kBatch><<<grid, block, 0, stream>>>(term, g, g.list.index);
+  } else {
+    if (g.list.offset != nullptr)
+      list_lanes_kernel<kBatch, kLanes><<<grid, block, 0, stream>>>(term, g, g.list.offset);
+    else
+      list_lanes_kernel<kBatch, kLanes><<<grid, block, 0, stream>>>(term, g, g.list.index);
+  }
 }
 
 // Lanes per particle: the largest power of two with lanes * count <= 32.
@@ -301,12 +341,22 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
       if (g.list.count == nullptr)
         throw std::logic_error(std::string(stage) + ": no neighbour list");
       if (g.num_particles == 0) break;
-      if (cfg.list_batch == 1)
-        launch_list<1>(term, g, block, stream);
-      else if (cfg.list_batch == 8)
-        launch_list<8>(term, g, block, stream);
-      else
-        launch_list<4>(term, g, block, stream);
+      if (cfg.list_lanes > 1) {  // the batch of 4; a prepass needs a thread per particle
+        if constexpr (kAnyEngine) {
+          if (cfg.list_lanes == 2)
+            launch_list<4, 2>(term, g, block, stream);
+          else
+            launch_list<4, 4>(term, g, block, stream);
+        } else {
+          throw std::logic_error(std::string(stage) + ": a prepass needs a thread per particle");
+        }
+      } else if (cfg.list_batch == 1) {
+        launch_list<1, 1>(term, g, block, stream);
+      } else if (cfg.list_batch == 8) {
+        launch_list<8, 1>(term, g, block, stream);
+      } else {
+        launch_list<4, 1>(term, g, block, stream);
+      }
       break;
     case Engine::kWarp:
       if constexpr (kAnyEngine) {

@@ -55,12 +55,12 @@ class StageGraph {
   struct Key {
     const void* pos = nullptr;
     const void* list = nullptr;
-    int n = 0, block = 0, batch = 0, engine = 0;
+    int n = 0, block = 0, batch = 0, variant = 0;  // which kernels (launch_variant, the list builder)
     bool timed = false;                    // the stage timer's events are nodes of the graph
     long layout = 0;                       // NeighbourSearch::layout(): the arrays' allocation
     bool operator==(const Key& o) const {  // nvcc compiles this header as C++17
       return pos == o.pos && list == o.list && n == o.n && block == o.block && batch == o.batch &&
-             engine == o.engine && timed == o.timed && layout == o.layout;
+             variant == o.variant && timed == o.timed && layout == o.layout;
     }
   };
   StageGraph() = default;

@@ -48,6 +48,9 @@ struct EngineEntry {
   // List engine: the minimum form's least pressure found by a first walk of the gradient
   // pass instead of in a pass of its own (engine list-fusedmin until measured on a GPU).
   bool least_pressure_first = false;
+  // List engine: lanes that share a particle's list (1, 2 or 4), each walking every
+  // lanes-th entry, their sums combined by warp shuffles (list-lanesN until measured).
+  int list_lanes = 1;
 };
 
 inline constexpr EngineEntry kEngines[] = {
@@ -77,6 +80,12 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "Verlet list as list, the least pressure found by the gradient pass's first walk",
      kDefaultListBuilder, true},
+    {"list-lanes2", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
+     "Verlet list as list, each particle's entries shared by 2 lanes", kDefaultListBuilder, false,
+     2},
+    {"list-lanes4", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
+     "Verlet list as list, each particle's entries shared by 4 lanes", kDefaultListBuilder, false,
+     4},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density, viscosity, collision, gradient by vectorised candidate rows (others as opt1)"},
     {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,

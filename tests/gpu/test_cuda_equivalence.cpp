@@ -42,8 +42,9 @@ const EngineCase kEngines[] = {{"opt1", 64},         {"opt2", 16},
                                {"list-batch1", 128}, {"list-batch8", 128},
                                {"list-wide", 128},   {"list-tilebuild", 128},
                                {"list-staged", 128}, {"list-fusedmin", 128},
-                               {"tile", 64},         {"tile", 128},
-                               {"tile", 256}};
+                               {"list-lanes2", 128}, {"list-lanes4", 64},
+                               {"list-lanes4", 128}, {"tile", 64},
+                               {"tile", 128},        {"tile", 256}};
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
@@ -271,7 +272,7 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
   c.physics.bucket_skin = find_engine(Backend::kCuda, "list").bucket_skin;
   c.physics.bucket_skin_given = true;
-  for (const char* engine : {"list", "list-tilebuild", "tile"}) {
+  for (const char* engine : {"list", "list-tilebuild", "list-lanes4", "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;
