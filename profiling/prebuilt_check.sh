@@ -88,7 +88,7 @@ fi
 if ! skip tts; then
 mkdir -p "$OUT/tts"
 ENGINES="${ENGINES:-list list-fusedmin list-staged}" CASES=output LOGS="$OUT/tts" BUILDS="$B" \
-  timeout "${TTS_T:-45}" profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>  timeout 45 profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&11
+  timeout "${TTS_T:-45}" profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
 fi
 if [ -n "${OLD:-}" ]; then  # OLD: a folder with an earlier mpsflow, timed beside this one
