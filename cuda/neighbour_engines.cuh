@@ -234,7 +234,8 @@ __global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entri
 #pragma unroll
     for (int b = 0; b < kBatch; ++b) term.add(acc, self, o[b]);
   }
-  for (; k < n; k += kLanes, next += stride) term.add(acc, self, term.other(list_neighbour(i, *next)));
+  for (; k < n; k += kLanes, next += stride)
+    term.add(acc, self, term.other(list_neighbour(i, *next)));
   for (int m = 1; m < kLanes; m <<= 1) shuffle_combine(acc, m);
   if (mine && lane == 0) term.finish(i, self, acc);
 }

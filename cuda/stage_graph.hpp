@@ -55,7 +55,8 @@ class StageGraph {
   struct Key {
     const void* pos = nullptr;
     const void* list = nullptr;
-    int n = 0, block = 0, batch = 0, variant = 0;  // which kernels (launch_variant, the list builder)
+    int n = 0, block = 0, batch = 0,
+        variant = 0;                       // which kernels (launch_variant, the list builder)
     bool timed = false;                    // the stage timer's events are nodes of the graph
     long layout = 0;                       // NeighbourSearch::layout(): the arrays' allocation
     bool operator==(const Key& o) const {  // nvcc compiles this header as C++17

@@ -120,8 +120,14 @@ class CpuBackend final : public StepBackend {
       if (is_fluid(p.type[i])) p.pressure[i] = p.min_pressure[i];
     });
   }
+  // The SIMD gradient finds the minimum form's least pressure itself, from its own staged
+  // rows (momentum_simd.cpp), so the step has no pass for it.
   void min_pressure() override {
-    neighbour_pass(kMinPressure);
+    if (!simd_gradient()) neighbour_pass(kMinPressure);
+  }
+  bool simd_gradient() const {
+    return engine_->engine == Engine::kSimd &&
+           params_.gradient_correction == GradientCorrection::kNone;
   }
   void gradient_and_correct(double dt) override {
     neighbour_pass(kGradient);
@@ -277,9 +283,11 @@ void CpuBackend::neighbour_pass(Stage stage) {
         return viscosity_simd(params_.scheme, p, k_, g, momentum_soa_);
       case kCollision:
         return collision_simd(p, k_, g, momentum_soa_);
+      case kMinPressure:
+        return min_pressure_simd(p, k_, g, momentum_soa_);
       case kGradient:
         // The matrix-corrected gradient is not vectorised: it runs on the scalar loop.
-        if (params_.gradient_correction == GradientCorrection::kNone)
+        if (simd_gradient())
           return pressure_gradient_simd(params_.scheme, params_.gradient_form, p, k_, g,
                                         momentum_soa_);
         break;

@@ -1,5 +1,7 @@
 #include "cpu/momentum_simd.hpp"
 
+#include <algorithm>
+
 namespace mps {
 namespace {
 
@@ -16,6 +18,14 @@ void fill_velocity_soa(const ParticleView& p, CandidateSoa& s) {
 
 // For every particle the term applies to, acc = sum(i, staged rows), then the term's own
 // finish(i, self(i), acc); buckets over the OpenMP threads.
+// The pressure passes' SoA: the particles whose pressure enters the sums; the value is
+// the pressure.
+void fill_pressure_soa(const ParticleView& p, const StageConstants& k, CandidateSoa& s) {
+  fill_soa(
+      p, s, 1, [&](int i) { return is_pressure_neighbour(p.type[i], k); },
+      [&](int i, CandidateSoa& o) { o.a[i] = p.pressure[i]; });
+}
+
 template <class Term, class Sum>
 void for_each_target(const Term& term, const BucketView& g, const CandidateSoa& s, int num_values,
                      Sum sum) {
@@ -114,17 +124,41 @@ real gradient_pair_factor(const MinimumGradientTerm<W>&, real p_i, real p_j, rea
   return (p_j - p_i) * w;
 }
 
+// The least staged pressure within the gradient radius of (xi, yi, zi) (MinPressureTerm's
+// neighbours; the particle itself among them). A minimum does not depend on the order,
+// so this is the scalar loop's result bit for bit.
+real least_staged_pressure(const Staged& c, real xi, real yi, real zi, real re2) {
+  const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data(), *pj = c.a.data();
+  const unsigned char* counts = c.counts.data();
+  const real none = MinAcc{}.value;
+  real least = none;
+  const int m = c.size();
+#pragma omp simd reduction(min : least)
+  for (int j = 0; j < m; ++j) {  // branch-free (& not &&), or GCC does not vectorise it
+    const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+    const real v = (dx * dx + dy * dy + dz * dz < re2) & (counts[j] != 0) ? pj[j] : none;
+    least = v < least ? v : least;
+  }
+  return least;
+}
+
 // The pressure gradient of either form, uncorrected (Term: a term of with_gradient_form; the
 // corrective matrix runs on the scalar path, cpu_backend.cpp).
 template <class Term>
 void gradient_rows(const Term& term, const ParticleView& p, const StageConstants& k,
                    const BucketView& g, CandidateSoa& s) {
-  fill_soa(
-      p, s, 1, [&](int i) { return is_pressure_neighbour(p.type[i], k); },
-      [&](int i, CandidateSoa& o) { o.a[i] = p.pressure[i]; });
+  fill_pressure_soa(p, k, s);
   const real re = k.re_gradient;
   for_each_target(term, g, s, 1, [&](int i, const auto& self, const Staged& c) {
-    const real xi = s.x[i], yi = s.y[i], zi = s.z[i], pi = self.pressure;
+    const real xi = s.x[i], yi = s.y[i], zi = s.z[i];
+    real pi = self.pressure;
+    // The minimum form's least pressure from the same staged rows, stored as the
+    // minimum-pressure stage would (which the engine then skips).
+    if constexpr (Term::kReadsLeastPressure) {
+      pi = std::min(least_staged_pressure(c, xi, yi, zi, k.re_gradient * k.re_gradient),
+                    p.pressure[i]);
+      p.min_pressure[i] = pi;
+    }
     const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data(), *pj = c.a.data();
     const unsigned char* counts = c.counts.data();
     real ax = 0, ay = 0, az = 0;
@@ -143,6 +177,15 @@ void gradient_rows(const Term& term, const ParticleView& p, const StageConstants
 }
 
 }  // namespace
+
+void min_pressure_simd(const ParticleView& p, const StageConstants& k, const BucketView& grid,
+                       CandidateSoa& soa) {
+  fill_pressure_soa(p, k, soa);
+  const real re2 = k.re_gradient * k.re_gradient;
+  for_each_target(MinPressureTerm{p, k}, grid, soa, 1, [&](int i, const auto&, const Staged& c) {
+    return MinAcc{least_staged_pressure(c, soa.x[i], soa.y[i], soa.z[i], re2)};
+  });
+}
 
 void viscosity_simd(Scheme scheme, const ParticleView& p, const StageConstants& k,
                     const BucketView& grid, CandidateSoa& soa) {

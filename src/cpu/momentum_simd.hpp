@@ -1,8 +1,8 @@
-// The momentum stages of the CPU's SIMD engine (viscosity, collision, the pressure
-// gradient in both forms), vectorised like the density pass (number_density_simd.cpp):
-// each bucket stages its 9 candidate row ranges into contiguous buffers and each fluid
-// target sums over them in one unit-stride `omp simd` loop. The pair formulas and the
-// stores are the pair terms' (physics/pair_terms.hpp).
+// The momentum stages of the CPU's SIMD engine (viscosity, collision, the minimum
+// pressure, the pressure gradient in both forms), vectorised like the density pass
+// (number_density_simd.cpp): each bucket stages its 9 candidate row ranges into contiguous buffers
+// and each fluid target sums over them in one unit-stride `omp simd` loop. The pair formulas and
+// the stores are the pair terms' (physics/pair_terms.hpp).
 #pragma once
 
 #include "cpu/staged_candidates.hpp"
@@ -15,6 +15,10 @@ void viscosity_simd(Scheme scheme, const ParticleView& p, const StageConstants& 
                     const BucketView& grid, CandidateSoa& soa);
 void collision_simd(const ParticleView& p, const StageConstants& k, const BucketView& grid,
                     CandidateSoa& soa);
+// The minimum form's least neighbour pressure (MinPressureTerm), vectorised the same way
+// (pressure_gradient_simd's minimum form finds and stores it too, so the step skips it).
+void min_pressure_simd(const ParticleView& p, const StageConstants& k, const BucketView& grid,
+                       CandidateSoa& soa);
 void pressure_gradient_simd(Scheme scheme, GradientForm form, const ParticleView& p,
                             const StageConstants& k, const BucketView& grid, CandidateSoa& soa);
 

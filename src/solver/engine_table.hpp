@@ -18,7 +18,7 @@ enum class Engine {
   kList,    // GPU: a thread per particle over its Verlet list (rebuilt only when needed)
   kTile,    // GPU: a block per run of buckets along x, their 9 neighbour rows staged
   kSimd,    // CPU: candidate rows staged per bucket, vectorised with omp simd (density,
-            // viscosity, collision, gradient)
+            // viscosity, collision, minimum pressure, gradient)
 };
 
 // How the list engine builds its lists after a sort (cuda/neighbour_list.cu): a thread
@@ -87,7 +87,7 @@ inline constexpr EngineEntry kEngines[] = {
      "Verlet list as list, each particle's entries shared by 4 lanes", kDefaultListBuilder, false,
      4},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
-     "density, viscosity, collision, gradient by vectorised candidate rows (others as opt1)"},
+     "density, viscosity, collision, least pressure, gradient by vectorised rows (others as opt1)"},
     {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,
      "paper opt 1: thread per bucket, every stage"},
 };

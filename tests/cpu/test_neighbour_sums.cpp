@@ -249,6 +249,10 @@ void expect_simd_matches_opt1(const std::string& file, const std::vector<std::st
     SolverOptions o;
     o.engine = "opt1";
     s.set_options(o);
+    // The minimum form reads the least pressures of this order (the SIMD gradient finds
+    // them itself).
+    if (stage == kGradient && c.physics.gradient_form == GradientForm::kMinimum)
+      s.neighbour_pass(kMinPressure);
     s.neighbour_pass(stage);
     std::vector<V3> want(at.size(), {testing::detail::kNaN, 0, 0});
     const ParticleSet& p = s.host_particles();
