@@ -135,11 +135,13 @@ timeout 120 "$B/profiling/mpsflow-bench" cases/dambreak.toml --no-cpu --steps 20
 cat "$OUT/rebuild.md"; el bench
 fi
 if ! skip sanitize; then
-for tool in memcheck racecheck; do
-  timeout 30 compute-sanitizer --tool $tool --error-exitcode 9 "$B/mpsflow" run cases/dambreak_2d.toml \
-    --backend cuda --engine list-staged --steps 10 --out /tmp/san --overwrite --quiet \
-    > "$OUT/san_$tool.txt" 2>&1
-  echo "$tool rc=$?"; tail -n 2 "$OUT/san_$tool.txt"
+for engine in ${SAN_ENGINES:-list-staged list-lanes4}; do
+  for tool in memcheck racecheck; do
+    timeout 30 compute-sanitizer --tool $tool --error-exitcode 9 "$B/mpsflow" run cases/dambreak_2d.toml \
+      --backend cuda --engine "$engine" --steps 10 --out /tmp/san --overwrite --quiet \
+      > "$OUT/san_${tool}_$engine.txt" 2>&1
+    echo "$engine $tool rc=$?"; tail -n 2 "$OUT/san_${tool}_$engine.txt"
+  done
 done
 el sanitizers
 fi
