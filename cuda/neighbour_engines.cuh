@@ -209,14 +209,11 @@ __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
 // kLanes lanes per particle: lane l of a particle's group walks its entries l, l + kLanes,
 // ..., and the group combines its sums by warp shuffles. The same list then has kLanes
 // times the loads in flight, and a pass over the fluid alone fills more of the GPU's
-// threads. Every lane reaches the shuffles (no early return).
+// threads. Every lane reaches the shuffles (no early return). Lane 0 finishes.
 template <int kBatch, int kLanes, class Entry, class Term>
-__global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entries) {
-  static_assert(kLanes > 1 && 32 % kLanes == 0, "a particle's lanes lie within one warp");
+__device__ __forceinline__ void lanes_pass(const Term& term, const DeviceBuckets& g,
+                                           const Entry* entries, int i, int lane, bool mine) {
   using Other = typename Term::Other;
-  const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
-  const int i = t / kLanes, lane = t % kLanes;
-  const bool mine = i < g.num_particles && term.applies(i);
   const int n = mine ? g.list.count[i] : 0;
   const std::size_t stride = std::size_t(kLanes) * std::size_t(g.list.pitch);
   typename Term::Self self{};
@@ -238,6 +235,21 @@ __global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entri
     term.add(acc, self, term.other(list_neighbour(i, *next)));
   for (int m = 1; m < kLanes; m <<= 1) shuffle_combine(acc, m);
   if (mine && lane == 0) term.finish(i, self, acc);
+}
+
+// A term with a prepass (the least pressure first) walks the list twice; the group
+// waits for lane 0's store of the first result, which the second walk's self reads.
+template <int kBatch, int kLanes, class Entry, class Term>
+__global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entries) {
+  static_assert(kLanes > 1 && 32 % kLanes == 0, "a particle's lanes lie within one warp");
+  const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
+  const int i = t / kLanes, lane = t % kLanes;
+  const bool mine = i < g.num_particles && term.applies(i);
+  if constexpr (has_prepass<Term>::value) {
+    lanes_pass<kBatch, kLanes>(term.prepass(), g, entries, i, lane, mine);
+    __syncwarp();
+  }
+  lanes_pass<kBatch, kLanes>(term, g, entries, i, lane, mine);
 }
 
 template <int kBatch, int kLanes, class Term>
@@ -325,7 +337,7 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
   // A term with a prepass runs only on the engines with a thread per particle.
   constexpr bool kAnyEngine = !has_prepass<Term>::value;
   if (!kAnyEngine && cfg.engine != Engine::kList && cfg.engine != Engine::kThread)
-    throw std::logic_error(std::string(stage) + ": a prepass needs a thread per particle");
+    throw std::logic_error(std::string(stage) + ": a prepass needs a particle's own threads");
   switch (cfg.engine) {
     case Engine::kOpt1:
       if constexpr (kAnyEngine)
@@ -342,15 +354,10 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
       if (g.list.count == nullptr)
         throw std::logic_error(std::string(stage) + ": no neighbour list");
       if (g.num_particles == 0) break;
-      if (cfg.list_lanes > 1) {  // the batch of 4; a prepass needs a thread per particle
-        if constexpr (kAnyEngine) {
-          if (cfg.list_lanes == 2)
-            launch_list<4, 2>(term, g, block, stream);
-          else
-            launch_list<4, 4>(term, g, block, stream);
-        } else {
-          throw std::logic_error(std::string(stage) + ": a prepass needs a thread per particle");
-        }
+      if (cfg.list_lanes == 2) {  // the batch of 4
+        launch_list<4, 2>(term, g, block, stream);
+      } else if (cfg.list_lanes == 4) {
+        launch_list<4, 4>(term, g, block, stream);
       } else if (cfg.list_batch == 1) {
         launch_list<1, 1>(term, g, block, stream);
       } else if (cfg.list_batch == 8) {

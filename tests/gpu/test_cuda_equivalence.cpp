@@ -43,8 +43,9 @@ const EngineCase kEngines[] = {{"opt1", 64},         {"opt2", 16},
                                {"list-wide", 128},   {"list-tilebuild", 128},
                                {"list-staged", 128}, {"list-fusedmin", 128},
                                {"list-lanes2", 128}, {"list-lanes4", 64},
-                               {"list-lanes4", 128}, {"tile", 64},
-                               {"tile", 128},        {"tile", 256}};
+                               {"list-lanes4", 128}, {"list-lanes4-fusedmin", 128},
+                               {"tile", 64},         {"tile", 128},
+                               {"tile", 256}};
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
