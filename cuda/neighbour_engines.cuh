@@ -181,28 +181,33 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
 // ---- list ------------------------------------------------------------------------------
 // The pass waits on two dependent loads per entry (the list, then the neighbour), so
 // entries are loaded Batch at a time to keep more of them in flight; the sum still
-// runs in list order.
+// runs in list order. Walks entries k, k + step, ... below n of particle i's list, the
+// first at next, one step apart by stride (both list kernels).
+template <int kBatch, class Term, class Entry>
+__device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc,
+                                          const typename Term::Self& self, int i, const Entry* next,
+                                          int k, int n, int step, std::size_t stride) {
+  using Other = typename Term::Other;
+  for (; k + (kBatch - 1) * step < n; k += kBatch * step, next += kBatch * stride) {
+    Entry e[kBatch];
+#pragma unroll
+    for (int b = 0; b < kBatch; ++b) e[b] = next[b * stride];
+    Other o[kBatch];
+#pragma unroll
+    for (int b = 0; b < kBatch; ++b) o[b] = t.other(list_neighbour(i, e[b]));
+#pragma unroll
+    for (int b = 0; b < kBatch; ++b) t.add(acc, self, o[b]);
+  }
+  for (; k < n; k += step, next += stride) t.add(acc, self, t.other(list_neighbour(i, *next)));
+}
+
 template <int kBatch, class Entry, class Term>
 __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= g.num_particles || !term.applies(i)) return;
   const int n = g.list.count[i];
-  const std::size_t pitch = std::size_t(g.list.pitch);
   particle_pass(term, i, [&](const auto& t, auto& acc, const auto& self) {
-    using Other = typename std::decay_t<decltype(t)>::Other;
-    const Entry* next = entries + i;
-    int k = 0;
-    for (; k + kBatch <= n; k += kBatch, next += kBatch * pitch) {
-      Entry e[kBatch];
-#pragma unroll
-      for (int b = 0; b < kBatch; ++b) e[b] = next[b * pitch];
-      Other o[kBatch];
-#pragma unroll
-      for (int b = 0; b < kBatch; ++b) o[b] = t.other(list_neighbour(i, e[b]));
-#pragma unroll
-      for (int b = 0; b < kBatch; ++b) t.add(acc, self, o[b]);
-    }
-    for (; k < n; ++k, next += pitch) t.add(acc, self, t.other(list_neighbour(i, *next)));
+    walk_list<kBatch>(t, acc, self, i, entries + i, 0, n, 1, std::size_t(g.list.pitch));
   });
 }
 
@@ -213,26 +218,13 @@ __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
 template <int kBatch, int kLanes, class Entry, class Term>
 __device__ __forceinline__ void lanes_pass(const Term& term, const DeviceBuckets& g,
                                            const Entry* entries, int i, int lane, bool mine) {
-  using Other = typename Term::Other;
   const int n = mine ? g.list.count[i] : 0;
-  const std::size_t stride = std::size_t(kLanes) * std::size_t(g.list.pitch);
   typename Term::Self self{};
   if (mine) self = term.self(i);
   typename Term::Acc acc{};
   const Entry* next = entries + (mine ? i + std::size_t(lane) * g.list.pitch : 0);
-  int k = lane;
-  for (; k + (kBatch - 1) * kLanes < n; k += kBatch * kLanes, next += kBatch * stride) {
-    Entry e[kBatch];
-#pragma unroll
-    for (int b = 0; b < kBatch; ++b) e[b] = next[b * stride];
-    Other o[kBatch];
-#pragma unroll
-    for (int b = 0; b < kBatch; ++b) o[b] = term.other(list_neighbour(i, e[b]));
-#pragma unroll
-    for (int b = 0; b < kBatch; ++b) term.add(acc, self, o[b]);
-  }
-  for (; k < n; k += kLanes, next += stride)
-    term.add(acc, self, term.other(list_neighbour(i, *next)));
+  walk_list<kBatch>(term, acc, self, i, next, lane, n, kLanes,
+                    std::size_t(kLanes) * std::size_t(g.list.pitch));
   for (int m = 1; m < kLanes; m <<= 1) shuffle_combine(acc, m);
   if (mine && lane == 0) term.finish(i, self, acc);
 }
