@@ -234,13 +234,15 @@ TEST(NeighbourSums, VariantsStressTheBuckets) {
 // The SIMD engine's momentum passes against opt1's on shipped cases a few steps in: the
 // oracle has no extrapolated wall pressure (dummies in the gradient), the shipped
 // hydrostatic case has; and real states (walls, dummies, a free surface) in 2D and 3D.
+// resort = false: the buckets of the last step's sort, the particles moved since, as in a
+// step (the collision's culled rows must allow for that drift).
 void expect_simd_matches_opt1(const std::string& file, const std::vector<std::string>& sets,
-                              int steps) {
-  SCOPED_TRACE(file);
+                              int steps, bool resort = true) {
+  SCOPED_TRACE(file + (resort ? "" : ", particles moved since the sort"));
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + file, sets);
   Solver s(c, SolverOptions{});
   for (int k = 0; k < steps; ++k) s.step();
-  s.sort();
+  if (resort) s.sort();
   std::vector<int> at(s.host_particles().size());
   for (std::size_t k = 0; k < at.size(); ++k) at[k] = static_cast<int>(k);
   std::vector<Stage> stages{kViscosity, kGradient};
@@ -271,6 +273,8 @@ TEST(NeighbourSums, SimdMatchesOpt1OnShippedCases) {
   expect_simd_matches_opt1("dambreak_2d.toml", {}, 300);
   expect_simd_matches_opt1("dambreak_2d.toml",
                            {"physics.pressure_gradient=\"sum\"", "physics.collision=false"}, 300);
+  expect_simd_matches_opt1("dambreak_2d.toml", {}, 300, false);
+  expect_simd_matches_opt1("dambreak_small.toml", {}, 150, false);
 }
 
 // params.hpp: "particles leaving this box become inactive". The grid is whole buckets
