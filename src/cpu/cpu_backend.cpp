@@ -282,8 +282,7 @@ void CpuBackend::neighbour_pass(Stage stage) {
       case kViscosity:
         return viscosity_simd(params_.scheme, p, k_, g, momentum_soa_);
       case kCollision:
-        return collision_simd(p, k_, g, grid_.geometry(), real(grid_.drift_allowance()),
-                              momentum_soa_);
+        return collision_simd(p, k_, g, momentum_soa_);
       case kMinPressure:
         return min_pressure_simd(p, k_, g, momentum_soa_);
       case kGradient:

@@ -5,12 +5,10 @@
 namespace mps {
 namespace {
 
-// Positions and whether each particle is active, also as the value a = 1 or 0: the
-// density loop reads that float (about 25 % faster than the byte flags, GCC 12).
+// Positions and whether each particle is active; no values.
 void fill_positions(const ParticleView& p, CandidateSoa& soa) {
   fill_soa(
-      p, soa, 1, [&](int i) { return is_active(p.type[i]); },
-      [&](int i, CandidateSoa& o) { o.a[i] = is_active(p.type[i]) ? real(1) : real(0); });
+      p, soa, 0, [&](int i) { return is_active(p.type[i]); }, [](int, CandidateSoa&) {});
 }
 
 // Each target sums over its bucket's staged candidates (staged_candidates.hpp).
@@ -25,10 +23,10 @@ void density_rows(const ParticleView& p, const StageConstants& k, const BucketVi
     for (int b = 0; b < g.num_buckets; ++b) {
       const Bucket& target = g.buckets[b];
       if (target.count == 0) continue;
-      stage_bucket(g, target, soa, 1, staged);
+      stage_bucket(g, target, soa, 0, staged);
       const int m = staged.size();
       const real *x = staged.x.data(), *y = staged.y.data(), *z = staged.z.data();
-      const real* active = staged.a.data();
+      const unsigned char* active = staged.counts.data();
       for (int i = target.first; i < target.first + target.count; ++i) {
         if (!has_own_density(p.type[i])) continue;
         const real xi = soa.x[i], yi = soa.y[i], zi = soa.z[i];

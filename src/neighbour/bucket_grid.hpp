@@ -37,9 +37,6 @@ class BucketGrid {
   explicit BucketGrid(const PhysicsParams& params);
   const GridGeometry& geometry() const { return geometry_; }
   double side() const { return side_; }
-  // How far two particles may drift, together, since the sort with their pairs still in
-  // neighbouring buckets: the side less the largest radius (the bucket skin).
-  double drift_allowance() const { return side_ - largest_radius_; }
   int num_buckets() const { return geometry_.num_buckets(); }
   int stencil() const { return stencil_; }
   // Buckets with their neighbour lists; first/count are filled by the sort.
@@ -50,7 +47,7 @@ class BucketGrid {
 
  private:
   GridGeometry geometry_;
-  double side_, largest_radius_;
+  double side_;
   int stencil_;
   std::vector<Bucket> buckets_;
 };
