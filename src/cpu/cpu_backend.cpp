@@ -79,6 +79,7 @@ class CpuBackend final : public StepBackend {
   void set_options(const SolverOptions& options) override {
     engine_ = &find_engine(Backend::kCpu, options.engine);
     options_ = options;
+    rebuild_ = true;  // an engine that sorts when due starts from a sort
 #ifdef _OPENMP
     if (options_.threads > 0) omp_set_num_threads(options_.threads);
     omp_set_schedule(omp_kind(options_.schedule), std::max(1, options_.chunk));
@@ -86,7 +87,10 @@ class CpuBackend final : public StepBackend {
   }
 
   void sort_by_bucket() override;
-  void request_rebuild() override {}  // sorts every step anyway
+  void request_rebuild() override {
+    rebuild_ = true;
+  }
+  void plan_next_step(double dt, real max_speed) override;
 
   void move_solids(const RigidSteps& steps) override {
     const ParticleView p = view();
@@ -181,11 +185,12 @@ class CpuBackend final : public StepBackend {
   void pull_host() override {}
   void push_host(bool resized) override {
     if (resized) resize_scratch();
+    rebuild_ = true;  // a hook changed the state: its order and buckets are not known
   }
 
-  // The CPU sorts every step, so its halo is rebuilt every step.
+  // The halo is rebuilt with the sort: every step, or when due (sorts_when_due).
   bool rebuild_due() const override {
-    return true;
+    return rebuild_ || !engine_->sorts_when_due;
   }
   const std::vector<std::int64_t>& local_ids() override {
     return particles_.id;
@@ -234,13 +239,19 @@ class CpuBackend final : public StepBackend {
   CandidateSoa soa_;                              // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
   long active_ = 0, sorts_ = 0;
+  // The rebuild check of an engine that sorts when due: the positions at the last sort,
+  // and whether the next sort is due.
+  std::vector<Vec3> sorted_position_;
+  bool rebuild_ = true;
   double stage_t0_ = 0;
   std::array<double, kNumStages> stage_seconds_{};
 };
 
 // Counting sort by bucket: each bucket's particles become contiguous, in their previous
-// relative order (stable), inactive particles last.
+// relative order (stable), inactive particles last. Every step, or only when the
+// rebuild check asks (sorts_when_due): the passes then read the last sort's buckets.
 void CpuBackend::sort_by_bucket() {
+  if (!rebuild_due()) return;
   const int n = static_cast<int>(particles_.size());
   const GridGeometry& g = grid_.geometry();
   const int nb = grid_.num_buckets();
@@ -267,7 +278,31 @@ void CpuBackend::sort_by_bucket() {
   order_.resize(n);
   for (int i = 0; i < n; ++i) order_[start[sort_keys_[i]]++] = i;
   particles_.reorder(order_);
+  if (engine_->sorts_when_due) sorted_position_ = particles_.position;
+  rebuild_ = false;
   ++sorts_;
+}
+
+// The GPU list engine's rule (cuda/neighbour_search.cu) over the buckets' skin, the
+// side less the largest radius: two particles approach by at most twice the largest
+// displacement since the sort, and the next step moves each by about dt * speed
+// (doubled for the step's acceleration); sort before a pair within the radius could lie
+// in buckets that are not neighbours.
+void CpuBackend::plan_next_step(double dt, real max_speed) {
+  if (!engine_->sorts_when_due || rebuild_) return;
+  if (sorted_position_.size() != particles_.size()) {  // changed without push_host
+    rebuild_ = true;
+    return;
+  }
+  const ParticleView p = view();
+  real most2 = 0;
+#pragma omp parallel for reduction(max : most2) schedule(static)
+  for (int i = 0; i < p.n; ++i)
+    if (is_active(p.type[i])) most2 = std::max(most2, norm2(p.pos[i] - sorted_position_[i]));
+  const double reach = std::sqrt(double(most2)) + 2 * dt * double(max_speed);
+  const double skin = grid_.side() - params_.l0 * std::max({params_.re_density, params_.re_gradient,
+                                                            params_.re_laplacian});
+  if (!(2 * reach < skin)) rebuild_ = true;  // a non-finite state sorts too
 }
 
 void CpuBackend::neighbour_pass(Stage stage) {

@@ -51,6 +51,11 @@ struct EngineEntry {
   // List engine: lanes that share a particle's list (1, 2 or 4), each walking every
   // lanes-th entry, their sums combined by warp shuffles (list-lanesN until measured).
   int list_lanes = 1;
+  // CPU: sorts by bucket only when a pair could have closed the bucket skin since the last
+  // sort (the list engine's rule), not every step. Its sums are the same pairs in
+  // another order, so a restart matches an uninterrupted run only where both wrote the
+  // same checkpoints (a checkpoint is a rebuild point).
+  bool sorts_when_due = false;
 };
 
 inline constexpr EngineEntry kEngines[] = {
@@ -91,6 +96,9 @@ inline constexpr EngineEntry kEngines[] = {
      true, 4},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density, viscosity, collision, least pressure, gradient by vectorised rows (others as opt1)"},
+    {"simd-kept", Backend::kCpu, Engine::kSimd, 0, 0, false, false, 0.2,
+     "simd, sorting by bucket only when the bucket skin could have been closed",
+     kDefaultListBuilder, false, 1, true},
     {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,
      "paper opt 1: thread per bucket, every stage"},
 };

@@ -89,20 +89,21 @@ std::unique_ptr<StepBackend> make_kept_halo_backend(const StepContext& context,
 }
 
 // dambreak_2d shrunk as in BisectionEquivalence (every cut through the water), wide buckets.
-Case kept_halo_case(std::vector<std::string> sets = {}) {
-  for (const char* s :
-       {"tank.interior=[0.25,0.2]", "fluid.size=[0.1,0.15]", "time.bucket_skin=1.0"})
-    sets.emplace_back(s);
+Case kept_halo_case(std::vector<std::string> sets = {}, const std::string& skin = "1.0") {
+  for (const char* s : {"tank.interior=[0.25,0.2]", "fluid.size=[0.1,0.15]"}) sets.emplace_back(s);
+  sets.emplace_back("time.bucket_skin=" + skin);
   return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml", sets);
 }
 
-void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-3) {
+void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-3,
+                                       BackendFactory backend = make_kept_halo_backend,
+                                       SolverOptions options = one_thread()) {
   constexpr long kSteps = 400;
   const ParticleSet want = world_rank() == 0 ? run_single(c, kSteps) : ParticleSet{};
   const Decomposition d = decompose(DecompositionKind::kBisection, c, world_size());
   const BucketGrid grid(c.physics);
-  Solver s(make_kept_halo_backend, c.physics,
-           slab_particles(c.particles, d, grid.geometry(), world_rank()), one_thread());
+  Solver s(backend, c.physics, slab_particles(c.particles, d, grid.geometry(), world_rank()),
+           options);
   std::unique_ptr<HaloExchange> ex = attach_exchange(MPI_COMM_WORLD, c, d, s);
   for (long k = 0; k < kSteps; ++k) s.step();
   const long sorts = s.rebuild_count();
@@ -112,9 +113,13 @@ void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-3
   const Difference diff = compare(got, want);
   EXPECT_EQ(diff.type_mismatches, 0);
   EXPECT_LE(diff.max_position, tolerance_l0 * c.physics.l0);
-  EXPECT_GE(sorts, kSteps);  // the CPU still sorted every step
-  std::printf("%d ranks, halo rebuilt every %ld steps, %ld steps: largest difference %.3g l0\n",
-              world_size(), kKeep, kSteps, diff.max_position / c.physics.l0);
+  // the wrapped CPU engine still sorts every step; simd-kept only when due
+  if (options.engine != "simd-kept") {
+    EXPECT_GE(sorts, kSteps);
+  }
+  std::printf("%d ranks, %s, %ld sorts in %ld steps: largest difference %.3g l0\n", world_size(),
+              options.engine.empty() ? "halo rebuilt every 8th step" : options.engine.c_str(),
+              sorts, kSteps, diff.max_position / c.physics.l0);
 }
 
 TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
@@ -130,6 +135,15 @@ TEST(KeptHalo, ContinuityDensityRanksMatchOneRank) {
   expect_kept_halo_matches_one_rank(
       kept_halo_case({"physics.density_model=\"continuity\"", "physics.pressure_gradient=\"sum\""}),
       1e-4);
+}
+
+// The engine that keeps its order until its own rebuild check is due (simd-kept): the
+// halo kept and rebuilt with it, on that engine's bucket skin (0.2: a rebuild every few
+// steps here).
+TEST(KeptHalo, SimdKeptEngineRanksMatchOneRank) {
+  SolverOptions o = one_thread();
+  o.engine = "simd-kept";
+  expect_kept_halo_matches_one_rank(kept_halo_case({}, "0.2"), 1e-3, make_cpu_backend, o);
 }
 
 }  // namespace
