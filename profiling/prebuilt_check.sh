@@ -154,7 +154,7 @@ if [ "${SCALING:-0}" = 1 ]; then  # the CPU: strong and weak scaling on this hos
     timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_strong.md"
   MPSFLOW="$B/mpsflow" CONFIGS="1x1 2x1 4x1 8x1 16x1" WEAK=1 \
     timeout 150 profiling/mpi_bench.sh 10 cases/dambreak.toml | tee "$OUT/cpu_weak.md"
-  for engine in opt1 simd; do  # issue 12's CPU step: the scalar loops against the SIMD passes
+  for engine in opt1 simd simd-kept; do  # issue 12's CPU step: scalar loops, SIMD passes, kept order
     for t in 2 16; do
       OMP_NUM_THREADS=$t timeout 60 "$B/mpsflow" run cases/dambreak.toml --backend cpu --threads $t \
         --engine $engine --steps 20 --out /tmp/cpu_$engine --overwrite --quiet > /dev/null 2>&1
