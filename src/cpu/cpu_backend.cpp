@@ -283,8 +283,8 @@ void CpuBackend::sort_by_bucket() {
   ++sorts_;
 }
 
-// The GPU list engine's rule (cuda/neighbour_search.cu) over the buckets' skin, the
-// side less the largest radius: two particles approach by at most twice the largest
+// The GPU list engine's rule (cuda/neighbour_search.cu) over the buckets' skin
+// (BucketGrid::skin): two particles approach by at most twice the largest
 // displacement since the sort, and the next step moves each by about dt * speed
 // (doubled for the step's acceleration); sort before a pair within the radius could lie
 // in buckets that are not neighbours.
@@ -300,9 +300,7 @@ void CpuBackend::plan_next_step(double dt, real max_speed) {
   for (int i = 0; i < p.n; ++i)
     if (is_active(p.type[i])) most2 = std::max(most2, norm2(p.pos[i] - sorted_position_[i]));
   const double reach = std::sqrt(double(most2)) + 2 * dt * double(max_speed);
-  const double skin = grid_.side() - params_.l0 * std::max({params_.re_density, params_.re_gradient,
-                                                            params_.re_laplacian});
-  if (!(2 * reach < skin)) rebuild_ = true;  // a non-finite state sorts too
+  if (!(2 * reach < grid_.skin())) rebuild_ = true;  // a non-finite state sorts too
 }
 
 void CpuBackend::neighbour_pass(Stage stage) {

@@ -16,6 +16,7 @@ int cells_along(double lo, double hi, double side) {
 
 BucketGrid::BucketGrid(const PhysicsParams& p) {
   const double largest = std::max({p.re_density, p.re_gradient, p.re_laplacian}) * p.l0;
+  largest_radius_ = largest;
   side_ = largest * (1.0 + p.bucket_skin);
   stencil_ = p.dim == 3 ? 27 : 9;
   geometry_.origin_x = real(p.domain_min[0]);

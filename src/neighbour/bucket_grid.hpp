@@ -37,6 +37,9 @@ class BucketGrid {
   explicit BucketGrid(const PhysicsParams& params);
   const GridGeometry& geometry() const { return geometry_; }
   double side() const { return side_; }
+  // The side less the largest radius: how far two particles may close, together, since
+  // the sort with their pairs still in neighbouring buckets.
+  double skin() const { return side_ - largest_radius_; }
   int num_buckets() const { return geometry_.num_buckets(); }
   int stencil() const { return stencil_; }
   // Buckets with their neighbour lists; first/count are filled by the sort.
@@ -47,7 +50,7 @@ class BucketGrid {
 
  private:
   GridGeometry geometry_;
-  double side_;
+  double side_, largest_radius_;
   int stencil_;
   std::vector<Bucket> buckets_;
 };

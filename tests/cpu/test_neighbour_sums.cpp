@@ -235,7 +235,7 @@ TEST(NeighbourSums, VariantsStressTheBuckets) {
 // oracle has no extrapolated wall pressure (dummies in the gradient), the shipped
 // hydrostatic case has; and real states (walls, dummies, a free surface) in 2D and 3D.
 // resort = false: the buckets of the last step's sort, the particles moved since, as in a
-// step (the collision's culled rows must allow for that drift).
+// step (the kept buckets must still hold every pair).
 void expect_simd_matches_opt1(const std::string& file, const std::vector<std::string>& sets,
                               int steps, bool resort = true) {
   SCOPED_TRACE(file + (resort ? "" : ", particles moved since the sort"));

@@ -18,6 +18,7 @@
 
 #include "mpi_support.hpp"
 #include "physics/pair_terms.hpp"
+#include "solver/engine_table.hpp"
 #include "solver/step_backend.hpp"
 
 namespace mps::test {
@@ -114,7 +115,7 @@ void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-3
   EXPECT_EQ(diff.type_mismatches, 0);
   EXPECT_LE(diff.max_position, tolerance_l0 * c.physics.l0);
   // the wrapped CPU engine still sorts every step; simd-kept only when due
-  if (options.engine != "simd-kept") {
+  if (!find_engine(Backend::kCpu, options.engine).sorts_when_due) {
     EXPECT_GE(sorts, kSteps);
   }
   std::printf("%d ranks, %s, %ld sorts in %ld steps: largest difference %.3g l0\n", world_size(),
