@@ -359,27 +359,38 @@ void CudaBackend::set_halo_slots(const std::vector<int>& sent, const std::vector
   sent_slots_d_.upload(sent.data(), sent.size(), stream_);
   received_slots_d_.upload(received.data(), received.size(), stream_);
   const std::size_t widest = std::size_t(halo_width(HaloFields::kMotion));
-  halo_values_d_.resize(widest * std::max(sent.size(), received.size()));
+  sent_values_d_.resize(widest * sent.size());
+  received_values_d_.resize(widest * received.size());
+  sent_values_h_.reserve(widest * sent.size());
+  received_values_h_.reserve(widest * received.size());
 }
 
-// The packed values come back through pageable memory: a halo is a few percent of the
-// particles, and the copy returns once they are on the host.
-void CudaBackend::read_halo(HaloFields fields, std::vector<real>& out) {
+// MPI reads the sent values once this returns, so the stream is synchronised either way;
+// from pinned memory the copy back runs at the link's speed (a refresh is a few percent
+// of the particles, four times a step).
+HaloBuffers CudaBackend::pack_halo_values(HaloFields fields, HaloMemory memory) {
   const int count = int(sent_slots_d_.size());
-  out.resize(std::size_t(count) * halo_width(fields));
-  launch_pack_halo(device_view(), fields, sent_slots_d_.get(), count, halo_values_d_.get(),
+  const std::size_t n = std::size_t(count) * halo_width(fields);
+  launch_pack_halo(device_view(), fields, sent_slots_d_.get(), count, sent_values_d_.get(),
                    stream_);
-  if (!out.empty()) halo_values_d_.download(out.data(), out.size(), stream_);
+  if (memory == HaloMemory::kHost && n > 0)
+    MPS_CUDA_CHECK(cudaMemcpyAsync(sent_values_h_.get(), sent_values_d_.get(), n * sizeof(real),
+                                   cudaMemcpyDeviceToHost, stream_));
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+  if (memory == HaloMemory::kDevice) return {sent_values_d_.get(), received_values_d_.get()};
+  return {sent_values_h_.get(), received_values_h_.get()};
 }
 
-void CudaBackend::write_halo(HaloFields fields, const std::vector<real>& in) {
+// The upload from pinned memory is asynchronous: the next pack_halo_values synchronises
+// the stream before MPI writes the buffer again.
+void CudaBackend::unpack_halo_values(HaloFields fields, HaloMemory memory) {
   const int count = int(received_slots_d_.size());
-  if (in.size() != std::size_t(count) * halo_width(fields))
-    throw std::logic_error("write_halo: the values do not match the received slots");
-  if (!in.empty()) halo_values_d_.upload(in.data(), in.size(), stream_);
-  launch_unpack_halo(device_view(), fields, received_slots_d_.get(), count, halo_values_d_.get(),
-                     stream_);
+  const std::size_t n = std::size_t(count) * halo_width(fields);
+  if (memory == HaloMemory::kHost && n > 0)
+    MPS_CUDA_CHECK(cudaMemcpyAsync(received_values_d_.get(), received_values_h_.get(),
+                                   n * sizeof(real), cudaMemcpyHostToDevice, stream_));
+  launch_unpack_halo(device_view(), fields, received_slots_d_.get(), count,
+                     received_values_d_.get(), stream_);
 }
 
 const std::vector<Vec3>& CudaBackend::host_accel() {

@@ -62,8 +62,9 @@ class CudaBackend final : public StepBackend {
   bool rebuild_due() const override { return search_.due(cfg_); }
   const std::vector<std::int64_t>& local_ids() override;
   void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override;
-  void read_halo(HaloFields fields, std::vector<real>& out) override;
-  void write_halo(HaloFields fields, const std::vector<real>& in) override;
+  bool state_on_device() const override { return true; }
+  HaloBuffers pack_halo_values(HaloFields fields, HaloMemory memory) override;
+  void unpack_halo_values(HaloFields fields, HaloMemory memory) override;
   // The rebuild of a decomposed run on the device (cuda/particle_exchange.cu).
   PeerRecords take_for_peers(ExchangeKind kind, const ExchangeBoxes& boxes) override;
   void add_records(ExchangeKind kind, const std::vector<unsigned char>& records) override;
@@ -111,10 +112,12 @@ class CudaBackend final : public StepBackend {
   DeviceBuffer<double> dt_d_;
   DeviceBuffer<double> zero_dt_d_;  // the output's density pass advances nothing
   DeviceBuffer<unsigned int> reductions_d_;
-  // A decomposed run's halo: ids in the device order, the slots, the packed values.
+  // A decomposed run's halo: ids in the device order, the slots, the packed values on
+  // the device and their pinned host copies (HaloMemory::kHost).
   std::vector<std::int64_t> ids_;
   DeviceBuffer<int> sent_slots_d_, received_slots_d_;
-  DeviceBuffer<real> halo_values_d_;
+  DeviceBuffer<real> sent_values_d_, received_values_d_;
+  PinnedBuffer<real> sent_values_h_, received_values_h_;
   // Its rebuild on the device: the peers' boxes, selected indices, packed records, ids.
   DeviceBuffer<CellBox> peer_boxes_d_;
   DeviceBuffer<int> exchange_index_d_;

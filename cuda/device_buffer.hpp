@@ -1,4 +1,6 @@
-// Owning device array (cudaMalloc), moved, never copied.
+// Owning device arrays (cudaMalloc) and page-locked host arrays (cudaMallocHost, which
+// copies to and from the device run at full speed and asynchronously), moved, never
+// copied.
 #pragma once
 
 #include <cstddef>
@@ -46,6 +48,37 @@ class DeviceBuffer {
  private:
   T* ptr_ = nullptr;
   std::size_t n_ = 0;
+};
+
+// Page-locked host memory; grows only (a halo's size changes with every rebuild).
+template <class T>
+class PinnedBuffer {
+ public:
+  PinnedBuffer() = default;
+  ~PinnedBuffer() { cudaFreeHost(ptr_); }
+  PinnedBuffer(PinnedBuffer&& o) noexcept
+      : ptr_(std::exchange(o.ptr_, nullptr)), capacity_(std::exchange(o.capacity_, 0)) {}
+  PinnedBuffer& operator=(PinnedBuffer&& o) noexcept {
+    std::swap(ptr_, o.ptr_);
+    std::swap(capacity_, o.capacity_);
+    return *this;
+  }
+  PinnedBuffer(const PinnedBuffer&) = delete;
+  PinnedBuffer& operator=(const PinnedBuffer&) = delete;
+
+  void reserve(std::size_t n) {
+    if (n <= capacity_) return;
+    MPS_CUDA_CHECK(cudaFreeHost(ptr_));
+    ptr_ = nullptr;
+    capacity_ = 0;
+    MPS_CUDA_CHECK(cudaMallocHost(&ptr_, n * sizeof(T)));
+    capacity_ = n;
+  }
+  T* get() { return ptr_; }
+
+ private:
+  T* ptr_ = nullptr;
+  std::size_t capacity_ = 0;
 };
 
 }  // namespace mps::cuda

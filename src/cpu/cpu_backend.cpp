@@ -199,11 +199,14 @@ class CpuBackend final : public StepBackend {
     sent_slots_ = sent;
     received_slots_ = received;
   }
-  void read_halo(HaloFields fields, std::vector<real>& out) override {
-    pack_halo_slots(fields, view(), sent_slots_, out);
+  // The host arrays serve either memory: there is no other.
+  HaloBuffers pack_halo_values(HaloFields fields, HaloMemory) override {
+    pack_halo_slots(fields, view(), sent_slots_, sent_values_);
+    received_values_.resize(received_slots_.size() * halo_width(fields));
+    return {sent_values_.data(), received_values_.data()};
   }
-  void write_halo(HaloFields fields, const std::vector<real>& in) override {
-    unpack_halo_slots(fields, view(), received_slots_, in);
+  void unpack_halo_values(HaloFields fields, HaloMemory) override {
+    unpack_halo_slots(fields, view(), received_slots_, received_values_);
   }
 
  private:
@@ -236,6 +239,7 @@ class CpuBackend final : public StepBackend {
   std::vector<real> min_pressure_;
   std::vector<int> sort_keys_, order_;
   std::vector<int> sent_slots_, received_slots_;  // a decomposed run's halo
+  std::vector<real> sent_values_, received_values_;
   CandidateSoa soa_;                              // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
   long active_ = 0, sorts_ = 0;

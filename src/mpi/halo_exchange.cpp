@@ -1,13 +1,28 @@
 #include "mpi/halo_exchange.hpp"
 
+#if __has_include(<mpi-ext.h>)
+#include <mpi-ext.h>
+#endif
+
 #include <algorithm>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "physics/pair_terms.hpp"
 #include "solver/step_backend.hpp"
 
 namespace mps {
+
+// Open MPI's extension; a library that cannot say is taken as not CUDA-aware.
+bool mpi_takes_device_memory() {
+#if defined(MPIX_CUDA_AWARE_SUPPORT)
+  return MPIX_Query_cuda_support() == 1;
+#else
+  return false;
+#endif
+}
+
 namespace {
 
 // A migrating particle or a new halo copy travels as its packed record: every field.
@@ -255,27 +270,45 @@ void HaloExchange::refresh(Solver& solver, HaloFields fields) {
     resolve_slots(solver);
     const ParticleView v = host_view(solver.local_particles());
     pack_halo_slots(fields, v, sent_slots_, sent_values_);
-    swap_values(halo_width(fields));
+    halo_values_.resize(std::size_t(halo_offset_.back()) * halo_width(fields));
+    swap_values(halo_width(fields), sent_values_.data(), halo_values_.data());
     unpack_halo_slots(fields, v, halo_slots_, halo_values_);
     solver.push_host(false);
     return;
   }
   resolve_slots(solver);
-  solver.backend().read_halo(fields, sent_values_);
-  swap_values(halo_width(fields));
-  solver.backend().write_halo(fields, halo_values_);
+  StepBackend& backend = solver.backend();
+  const HaloMemory memory = message_memory(backend);
+  const HaloBuffers b = backend.pack_halo_values(fields, memory);
+  swap_values(halo_width(fields), b.sent, b.received);
+  backend.unpack_halo_values(fields, memory);
 }
 
-// sent_values_ to the peers, halo_values_ from them: `width` reals a slot.
-void HaloExchange::swap_values(int width) {
+HaloMemory HaloExchange::message_memory(const StepBackend& backend) {
+  return backend.state_on_device() && mpi_takes_device_memory() ? HaloMemory::kDevice
+                                                                : HaloMemory::kHost;
+}
+
+std::string HaloExchange::describe_messages(Solver& solver) const {
+  if (path_ == HaloPath::kState) return "the whole state through the host";
+  const StepBackend& backend = solver.backend();
+  if (!backend.state_on_device()) return "values packed from the host arrays";
+  return message_memory(backend) == HaloMemory::kDevice
+             ? "values packed on the device, sent from device memory (CUDA-aware MPI)"
+             : "values packed on the device, staged through pinned host memory (MPI not "
+               "CUDA-aware)";
+}
+
+// `sent` to the peers, the peers' into `received`: `width` reals a slot, peer k's from
+// its slot offset.
+void HaloExchange::swap_values(int width, const real* sent, real* received) {
   const std::size_t n = peers_.size();
-  halo_values_.resize(std::size_t(halo_offset_.back()) * width);
   std::vector<MPI_Request> req(2 * n);
   const int b = int(sizeof(real)) * width;
   for (std::size_t k = 0; k < n; ++k) {
-    MPI_Irecv(halo_values_.data() + std::size_t(halo_offset_[k]) * width,
+    MPI_Irecv(received + std::size_t(halo_offset_[k]) * width,
               (halo_offset_[k + 1] - halo_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_, &req[k]);
-    MPI_Isend(sent_values_.data() + std::size_t(sent_offset_[k]) * width,
+    MPI_Isend(sent + std::size_t(sent_offset_[k]) * width,
               (sent_offset_[k + 1] - sent_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_,
               &req[n + k]);
   }

@@ -15,6 +15,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "mpi/decomposition.hpp"
@@ -23,6 +24,10 @@
 #include "physics/halo_values.hpp"
 
 namespace mps {
+
+// Whether the MPI library at run time sends from and receives into device memory
+// (Open MPI's MPIX_Query_cuda_support).
+bool mpi_takes_device_memory();
 
 class HaloExchange : public StepHooks {
  public:
@@ -48,6 +53,9 @@ class HaloExchange : public StepHooks {
 
   const Decomposition& decomposition() const { return d_; }
   HaloPath path() const { return path_; }
+  // How a refresh's values travel (for run.log): from the host arrays, the device's
+  // memory (a CUDA-aware MPI library) or pinned host memory.
+  std::string describe_messages(Solver& solver) const;
   const std::vector<int>& peers() const { return peers_; }
   // Wall-clock seconds spent in the hooks and reductions since construction.
   double seconds() const { return seconds_; }
@@ -67,7 +75,8 @@ class HaloExchange : public StepHooks {
   bool halo_due(Solver& solver);
   void resolve_slots(Solver& solver);
   void refresh(Solver& solver, HaloFields fields);
-  void swap_values(int width);
+  static HaloMemory message_memory(const StepBackend& backend);
+  void swap_values(int width, const real* sent, real* received);
   template <class T>
   void swap_known(const PerPeer<T>& send, PerPeer<T>& recv) const;
   template <class T>

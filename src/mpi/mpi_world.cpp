@@ -1,9 +1,6 @@
 #include "mpi/mpi_world.hpp"
 
 #include <mpi.h>
-#if __has_include(<mpi-ext.h>)
-#include <mpi-ext.h>
-#endif
 
 #include <algorithm>
 #include <numeric>
@@ -18,16 +15,6 @@
 
 namespace mps {
 namespace {
-
-// Whether the MPI library at run time takes device pointers (Open MPI's extension). The
-// halo's values are staged through the host either way; this says whether they need be.
-const char* cuda_aware_mpi() {
-#if defined(MPIX_CUDA_AWARE_SUPPORT)
-  return MPIX_Query_cuda_support() ? "yes" : "no";
-#else
-  return "unknown";
-#endif
-}
 
 // Boxes of buckets (a bisection or slabs) placed by particle work, a one-bucket halo from
 // the peer boxes, re-balanced every kRebalanceEvery steps.
@@ -74,8 +61,7 @@ class BoxPartition final : public Partition {
     return std::string(to_string(exchange_->decomposition().kind())) + ", " +
            exchange_->decomposition().describe(exchange_->work_per_rank(s)) +
            " (rebalanced every " + std::to_string(kRebalanceEvery) + " steps; halo " +
-           to_string(halo_) + ", staged through the host; CUDA-aware MPI: " + cuda_aware_mpi() +
-           ")";
+           to_string(halo_) + ": " + exchange_->describe_messages(s) + ")";
   }
   double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
 

@@ -20,6 +20,17 @@ MPS_HD constexpr int halo_width(HaloFields f) {
   return f == HaloFields::kMotion ? 6 : 3;
 }
 
+// Where a refresh's packed values are when MPI sends and receives them: host memory
+// (pinned where the state is on a GPU), or the GPU's own for a CUDA-aware MPI library.
+enum class HaloMemory { kHost, kDevice };
+
+// One refresh's packed values: the sent slots' (`sent`) and room for the received
+// slots' (`received`), halo_width reals a slot, in the order of the slot lists.
+struct HaloBuffers {
+  const real* sent;
+  real* received;
+};
+
 MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
   if (f == HaloFields::kMotion) {
     const Vec3 r = p.pos[i], u = p.vel[i];

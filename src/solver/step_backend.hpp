@@ -88,13 +88,18 @@ class StepBackend {
   // A decomposed run's halo without the whole state on the host (src/mpi): whether the
   // next sort_by_bucket() re-orders (the halo is rebuilt with it), the particle ids in
   // the current order, the slots whose values go to the peers (`sent`) and those the
-  // peers' values go into (`received`), kept until set anew, and those values packed per
-  // slot (physics/halo_values.hpp).
+  // peers' values go into (`received`), kept until set anew.
   virtual bool rebuild_due() const = 0;
   virtual const std::vector<std::int64_t>& local_ids() = 0;
   virtual void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) = 0;
-  virtual void read_halo(HaloFields fields, std::vector<real>& out) = 0;
-  virtual void write_halo(HaloFields fields, const std::vector<real>& in) = 0;
+  // Whether the state lives in device memory, which a CUDA-aware MPI library can send
+  // from and receive into (HaloMemory::kDevice).
+  virtual bool state_on_device() const { return false; }
+  // A refresh: packs the sent slots' values (physics/halo_values.hpp) into buffers in
+  // `memory` and returns them ready for MPI (the pack has finished); the peers' values
+  // go into `received`, which unpack_halo_values then writes into the received slots.
+  virtual HaloBuffers pack_halo_values(HaloFields fields, HaloMemory memory) = 0;
+  virtual void unpack_halo_values(HaloFields fields, HaloMemory memory) = 0;
   // The same run's rebuild where the state lives (solver/particle_exchange.hpp): only
   // the particles bound for the peers leave, as packed records. Here on the host arrays;
   // the GPU overrides them.

@@ -66,8 +66,10 @@ class KeptHaloBackend final : public StepBackend {
   void set_halo_slots(const std::vector<int>& s, const std::vector<int>& r) override {
     b_->set_halo_slots(s, r);
   }
-  void read_halo(HaloFields f, std::vector<real>& out) override { b_->read_halo(f, out); }
-  void write_halo(HaloFields f, const std::vector<real>& in) override { b_->write_halo(f, in); }
+  HaloBuffers pack_halo_values(HaloFields f, HaloMemory m) override {
+    return b_->pack_halo_values(f, m);
+  }
+  void unpack_halo_values(HaloFields f, HaloMemory m) override { b_->unpack_halo_values(f, m); }
   std::shared_ptr<ParticleCopy> copy_particles() override { return b_->copy_particles(); }
   PeerRecords take_for_peers(ExchangeKind k, const ExchangeBoxes& b) override {
     return b_->take_for_peers(k, b);
