@@ -240,7 +240,7 @@ class CpuBackend final : public StepBackend {
   std::vector<int> sort_keys_, order_;
   std::vector<int> sent_slots_, received_slots_;  // a decomposed run's halo
   std::vector<real> sent_values_, received_values_;
-  CandidateSoa soa_;                              // scratch of the SIMD density pass
+  CandidateSoa soa_;           // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
   long active_ = 0, sorts_ = 0;
   // The rebuild check of an engine that sorts when due: the positions at the last sort,
