@@ -21,6 +21,7 @@
 #   usage: profiling/prebuilt_check.sh      (env: B build folder, SOURCE_DIR, VT, VSETS,
 #          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
 #          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
+#          MPI_OLD (the same for the MPI runs: an earlier MPI build's slots path),
 #          MPI_LONG_RANKS, MPI_LONG_STEPS (longer MPI runs, slots path: ranks, steps),
 #          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T (obstacle3d at these spacings: the
 #          largest runs), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
@@ -51,19 +52,23 @@ if [ "${MPI:-0}" = 1 ]; then
     grep -E "OK \]|FAILED|SKIPPED|step|after" "$OUT/gtest_mpi_gpu_$np.txt" | head -40
   done
   el mpi_tests
+  # MPI_OLD: a folder with an earlier MPI build's mpsflow, its slots path run beside ("old").
   for r in ${MPI_RUN_RANKS:-1 2 4}; do
-    for h in slots state; do
-      [ $r = 1 ] && [ $h = state ] && continue
+    for h in slots state ${MPI_OLD:+old}; do
+      [ $r = 1 ] && [ $h != slots ] && continue
+      bin=$B/mpsflow halo=$h
+      [ $h = old ] && bin=$MPI_OLD/mpsflow halo=slots
       s0=$EPOCHREALTIME
-      timeout 40 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$B/mpsflow" run cases/dambreak.toml \
+      timeout 40 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$bin" run cases/dambreak.toml \
         --backend cuda --steps 300 --out /tmp/mpi_${r}_$h --overwrite --quiet \
-        $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$h\"" ) > "$OUT/mpi_${r}_$h.txt" 2>&1
+        $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$halo\"" ) > "$OUT/mpi_${r}_$h.txt" 2>&1
       rc=$?; e0=$EPOCHREALTIME
       cp /tmp/mpi_${r}_$h/run.log "$OUT/mpi_${r}_$h.log" 2>/dev/null
-      printf 'ranks %d halo %-5s rc %d wall %.3f s | %s | %s | %s\n' $r $h $rc \
+      printf 'ranks %d halo %-5s rc %d wall %.3f s | %s | %s | %s | %s\n' $r $h $rc \
         "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
         "$(grep -E '^halo ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
-        "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" | tee -a "$OUT/mpi_runs.txt"
+        "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
+        "$(grep -E '^parts' /tmp/mpi_${r}_$h/run.log | grep -o 'halo [a-z]*:[^)]*')" | tee -a "$OUT/mpi_runs.txt"
     done
   done
   for r in ${MPI_LONG_RANKS:-}; do  # past the calm start: the violent phase rebuilds often
