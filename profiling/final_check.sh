@@ -32,7 +32,7 @@ for b in .baseline/build build-gpu; do
     echo "CPU 2 threads $b $e: $(grep -E '^step ' /tmp/cpu_$e/run.log)"
   done
 done | tee "$F/cpu.log"
-END_obstacle3d=0.5 OUT=$F bash profiling/cases_on_gpu.sh build-gpu > "$F/cases.log" 2>&1
+END_obstacle3d=0.5 OUT=$F bash profiling/run_cases.sh build-gpu > "$F/cases.log" 2>&1
 cut -c1-260 "$F/cases.log"
 if python3 -c "import h5py, matplotlib" 2>/dev/null; then
   timeout "${VALIDATION_SECONDS:-120}" python3 validation/run.py --backend cuda \

@@ -151,7 +151,7 @@ done
 el sanitizers
 fi
 if [ -n "${RUN_CASES:-}" ]; then  # shipped cases changed since their last GPU run
-  CASES="$RUN_CASES" OUT="$OUT" timeout 120 profiling/cases_on_gpu.sh "$B" | tee "$OUT/cases.txt"
+  CASES="$RUN_CASES" OUT="$OUT" timeout 120 profiling/run_cases.sh "$B" | tee "$OUT/cases.txt"
   el cases
 fi
 if [ "${SCALING:-0}" = 1 ]; then  # the CPU: strong and weak scaling on this host's cores
