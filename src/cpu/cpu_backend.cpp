@@ -319,7 +319,7 @@ void CpuBackend::neighbour_pass(Stage stage) {
       case kViscosity:
         return viscosity_simd(params_.scheme, p, k_, g, momentum_soa_);
       case kCollision:
-        return collision_simd(p, k_, g, momentum_soa_);
+        return collision_simd(p, k_, g, grid_.geometry(), real(grid_.skin()), momentum_soa_);
       case kMinPressure:
         return min_pressure_simd(p, k_, g, momentum_soa_);
       case kGradient:

@@ -1,5 +1,7 @@
 #include "cpu/momentum_simd.hpp"
 
+#include "cpu/near_rows.hpp"
+
 #include <algorithm>
 
 namespace mps {
@@ -78,33 +80,37 @@ void viscosity_rows(const ParticleView& p, const StageConstants& k, const Bucket
   });
 }
 
+// The collision reaches only collision_distance (0.9 l0 against the buckets' 2.3 l0), so
+// each target sums over the few bucket rows within that reach (about a quarter of the
+// 27 buckets), straight from the SoA: no staging. The reach is widened by the drift
+// since the sort that the grid already allows for.
 void collision_rows(const ParticleView& p, const StageConstants& k, const BucketView& g,
-                    CandidateSoa& s) {
+                    const GridGeometry& geo, real drift, CandidateSoa& s) {
   fill_velocity_soa(p, s);
   const CollisionTerm term{{p, k}};
   const real cd = k.collision_distance;
-  for_each_target(term, g, s, 3, [&](int i, const auto& self, const Staged& c) {
-    const real xi = s.x[i], yi = s.y[i], zi = s.z[i];
-    const real ui = self.u.x, vi = self.u.y, wi = self.u.z;
-    const real *x = c.x.data(), *y = c.y.data(), *z = c.z.data();
-    const real *u = c.a.data(), *v = c.b.data(), *w = c.c.data();
-    const unsigned char* counts = c.counts.data();
-    real ax = 0, ay = 0, az = 0;
-    const int m = c.size();
-#pragma omp simd reduction(+ : ax, ay, az)
-    for (int j = 0; j < m; ++j) {
-      const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
-      const real r2 = dx * dx + dy * dy + dz * dz;
-      // dot(s.u - o.u, d), as CollisionTerm computes it
-      const real approach = (ui - u[j]) * dx + (vi - v[j]) * dy + (wi - w[j]) * dz;
-      const real cf = collision_factor(approach, r2, k);
-      const real f = pair_within(r2, cd) && counts[j] != 0 && approach > real(0) ? cf : real(0);
-      ax += f * dx;
-      ay += f * dy;
-      az += f * dz;
-    }
-    return Vec3{ax, ay, az};
-  });
+  for_each_target_near(
+      term, g, geo, cd + drift, s, [&](int i, const auto& self, const NearRows& rows) {
+        const real *x = s.x.data(), *y = s.y.data(), *z = s.z.data();
+        const real *u = s.a.data(), *v = s.b.data(), *w = s.c.data();
+        const real* counts = s.count_mask.data();
+        const real xi = x[i], yi = y[i], zi = z[i];
+        const real ui = self.u.x, vi = self.u.y, wi = self.u.z;
+        LaneSums3 acc;
+        sum_rows(rows, acc, [=](LaneSums3& a, int l, int j, bool inside) {
+          const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+          const real r2 = dx * dx + dy * dy + dz * dz;
+          // dot(s.u - o.u, d), as CollisionTerm computes it
+          const real approach = (ui - u[j]) * dx + (vi - v[j]) * dy + (wi - w[j]) * dz;
+          const real cf = collision_factor(approach, r2, k);
+          const bool pair = inside & pair_within(r2, cd) & (counts[j] != 0) & (approach > real(0));
+          const real f = pair ? cf : real(0);
+          a.x[l] += f * dx;
+          a.y[l] += f * dy;
+          a.z[l] += f * dz;
+        });
+        return acc.total();
+      });
 }
 
 // One candidate's factor of the offset d in a gradient form's sum, zero where the form's
@@ -196,8 +202,8 @@ void viscosity_simd(Scheme scheme, const ParticleView& p, const StageConstants& 
 }
 
 void collision_simd(const ParticleView& p, const StageConstants& k, const BucketView& grid,
-                    CandidateSoa& soa) {
-  collision_rows(p, k, grid, soa);
+                    const GridGeometry& geometry, real drift, CandidateSoa& soa) {
+  collision_rows(p, k, grid, geometry, drift, soa);
 }
 
 void pressure_gradient_simd(Scheme scheme, GradientForm form, const ParticleView& p,

@@ -5,6 +5,7 @@
 // is one long unit-stride SIMD reduction.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <vector>
@@ -20,7 +21,14 @@ namespace mps {
 struct CandidateSoa {
   std::vector<real> x, y, z, a, b, c;
   std::vector<unsigned char> counts;
+  // counts as 1 or 0 of the positions' width, for the fixed-width blocks of near_rows.hpp
+  // (GCC does not vectorise them with mixed widths)
+  std::vector<real> count_mask;
 };
+
+// Lanes of the passes that sum straight from the SoA in fixed-width blocks: the SoA holds this many
+// zeros past its last particle, so that a block may read past a range's end, and masks them.
+constexpr int kSoaLanes = 8;
 
 // The SoA of every particle: positions, counts(i), and values(i, s) writes num_values of
 // s.a, s.b, s.c. Only particles in buckets are candidates, so inactive ones are never read.
@@ -29,14 +37,20 @@ void fill_soa(const ParticleView& p, CandidateSoa& s, int num_values, Counts cou
               Values values) {
   const std::size_t n = std::size_t(p.n);
   std::array<std::vector<real>*, 6> all{&s.x, &s.y, &s.z, &s.a, &s.b, &s.c};
-  for (int f = 0; f < 3 + num_values; ++f) all[f]->resize(n);
+  for (int f = 0; f < 3 + num_values; ++f) {
+    all[f]->resize(n + kSoaLanes);
+    std::fill(all[f]->begin() + p.n, all[f]->end(), real(0));
+  }
   s.counts.resize(n);
+  s.count_mask.resize(n + kSoaLanes);
+  std::fill(s.count_mask.begin() + p.n, s.count_mask.end(), real(0));
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < p.n; ++i) {
     s.x[i] = p.pos[i].x;
     s.y[i] = p.pos[i].y;
     s.z[i] = p.pos[i].z;
     s.counts[i] = counts(i);
+    s.count_mask[i] = s.counts[i] ? real(1) : real(0);
     values(i, s);
   }
 }

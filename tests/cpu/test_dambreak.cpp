@@ -13,6 +13,7 @@
 
 #include "app/surge_front.hpp"
 #include "mps/solver.hpp"
+#include "support/perturb.hpp"
 
 namespace mps {
 namespace {
@@ -104,13 +105,15 @@ TEST(DamBreak, SurgeFrontFollowsMartinMoyce) {
 }
 
 // The 2D column of cases/dambreak_2d.toml (a = 0.1 m) at spacing l0: the leading edge of
-// the water (app/surge_front.hpp; Z = 1 at t = 0) at the experiment's times.
-std::vector<double> front_at(double l0, const std::vector<SurgePoint>& points) {
+// the water (app/surge_front.hpp; Z = 1 at t = 0) at the experiment's times. seed > 0:
+// the fluid moved off its lattice by up to 1e-4 l0 (an ensemble member).
+std::vector<double> front_at(double l0, const std::vector<SurgePoint>& points, unsigned seed = 0) {
   const double a = 0.1;
   const std::string size =
       "fluid.size=[" + std::to_string(a - l0 / 2) + "," + std::to_string(2 * a - l0 / 2) + "]";
-  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
-                           {"particles.spacing=" + std::to_string(l0), size});
+  Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
+                     {"particles.spacing=" + std::to_string(l0), size});
+  if (seed > 0) perturb(c, 1e-4, seed);
   EXPECT_NEAR(c.column_width, a, 1e-9);
   const double time_scale = std::sqrt(2 * -c.physics.gravity[1] / a);
   Solver s(c, SolverOptions{});
@@ -140,23 +143,43 @@ double mean_error(const std::vector<double>& Z, const std::vector<SurgePoint>& p
   return sum / double(Z.size());
 }
 
+// The ensemble mean of front_at over `members` starts (the lattice and members - 1
+// perturbed ones).
+std::vector<double> mean_front_at(double l0, const std::vector<SurgePoint>& points,
+                                  unsigned members) {
+  std::vector<double> mean(points.size(), 0);
+  for (unsigned seed = 0; seed < members; ++seed) {
+    const std::vector<double> z = front_at(l0, points, seed);
+    if (z.size() != points.size()) return {};
+    for (std::size_t k = 0; k < z.size(); ++k) mean[k] += z[k] / members;
+  }
+  return mean;
+}
+
 // The solver converges with itself: halving l0 at least halves the change of the front
-// (first order; docs/validation.md measures about 1.5). Against the experiment the error
-// does not fall (the run leads the experiment by a time offset that converges, about
-// dT = 0.2): printed, and stated as the gap in docs/validation.md, not asserted.
+// (first order). Against the experiment the error does not fall (the run leads the
+// experiment by a time offset that converges, about dT = 0.2): printed, and stated as
+// the gap in docs/validation.md, not asserted.
+// One run per spacing does not measure the order: the order of the float sums alone gave
+// observed orders from 0.5 to 1.4 (profiling/RESULTS.md, ninth and tenth sessions), the
+// front's splashing sheet amplifying rounding. So each spacing's front is the mean over
+// an ensemble of starts that differ by 1e-4 l0.
 TEST(DamBreak, SurgeFront2DConvergesWithSpacing) {
+  constexpr unsigned kMembers = 4;
   const std::string data = MPS_SOURCE_DIR "/validation/data/martin_moyce_1952_surge_front.csv";
   const std::vector<SurgePoint> points = read_surge_data(data);
   ASSERT_GE(points.size(), 10u) << data;
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<double> z10 = front_at(0.01, points), z5 = front_at(0.005, points),
-                            z2 = front_at(0.0025, points);
+  const std::vector<double> z10 = mean_front_at(0.01, points, kMembers),
+                            z5 = mean_front_at(0.005, points, kMembers),
+                            z2 = mean_front_at(0.0025, points, kMembers);
   ASSERT_EQ(z2.size(), points.size());
   const double coarse = rms_difference(z10, z5), fine = rms_difference(z5, z2);
-  std::cout << "2D surge front: |Z10 - Z5| " << coarse << ", |Z5 - Z2.5| " << fine
-            << " (observed order " << std::log2(coarse / fine) << "); error against Martin & "
-            << "Moyce " << mean_error(z10, points) << ", " << mean_error(z5, points) << ", "
-            << mean_error(z2, points) << " at 10, 5, 2.5 mm; " << seconds_since(t0) << " s\n";
+  std::cout << "2D surge front, ensemble means of " << kMembers << ": |Z10 - Z5| " << coarse
+            << ", |Z5 - Z2.5| " << fine << " (observed order " << std::log2(coarse / fine)
+            << "); error against Martin & Moyce " << mean_error(z10, points) << ", "
+            << mean_error(z5, points) << ", " << mean_error(z2, points) << " at 10, 5, 2.5 mm; "
+            << seconds_since(t0) << " s\n";
   EXPECT_LT(fine, 0.5 * coarse);
 }
 

@@ -275,6 +275,7 @@ TEST(NeighbourSums, SimdMatchesOpt1OnShippedCases) {
                            {"physics.pressure_gradient=\"sum\"", "physics.collision=false"}, 300);
   expect_simd_matches_opt1("dambreak_2d.toml", {}, 300, false);
   expect_simd_matches_opt1("dambreak_small.toml", {}, 150, false);
+  expect_simd_matches_opt1("dambreak_2d.toml", {}, 6000, false);  // the violent phase
 }
 
 // params.hpp: "particles leaving this box become inactive". The grid is whole buckets

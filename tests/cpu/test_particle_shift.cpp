@@ -6,7 +6,6 @@
 
 #include <cmath>
 #include <iostream>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -14,6 +13,7 @@
 #include "mps/case.hpp"
 #include "mps/solver.hpp"
 #include "support/brute_force.hpp"
+#include "support/perturb.hpp"
 
 namespace mps {
 namespace {
@@ -27,17 +27,6 @@ Case still_box(std::vector<std::string> sets) {
   sets.insert(sets.end(), {"tank.interior=[0.1,0.15]", "fluid.size=[0.0975,0.0975]",
                            "physics.gravity=[0.0,0.0]", "time.dt=5e-6"});
   return load_case(kDamBreak, sets);
-}
-
-// Each fluid particle moved by up to `amplitude` l0 along each axis (seeded).
-void perturb(Case& c, double amplitude, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-amplitude * c.physics.l0, amplitude * c.physics.l0);
-  for (std::size_t i = 0; i < c.particles.size(); ++i)
-    if (c.particles.type[i] == kFluid) {
-      c.particles.position[i].x += real(u(rng));
-      c.particles.position[i].y += real(u(rng));
-    }
 }
 
 double fluid_top(const ParticleSet& p) {

@@ -12,6 +12,7 @@
 #include "app/probes.hpp"
 #include "mps/case.hpp"
 #include "mps/solver.hpp"
+#include "support/perturb.hpp"
 
 namespace mps {
 namespace {
@@ -210,14 +211,28 @@ Case first_mode_case(double l0, double A, const std::string& physics) {
 // That start at l0 = 10 mm (h / l0 = 20), A = 2 cm (ka = 0.13: the nonlinear correction
 // of the standing wave's frequency, Tadjbakhsh & Keller 1960, is -0.1 %), with the
 // matrix-corrected gradient, over two periods, against theory within 2 %.
-// Measured on 2026-12-16 (CPU): 0.860 s (-0.9 %); at l0 = 5 mm +0.7 to +0.9 %; with the
-// uncorrected default gradient 0.823 s (-5.2 %, fit).
+// One run's period is not a stable figure at this spacing: the order of the float sums
+// alone moved it between -0.5 and -2.4 % (profiling/RESULTS.md, ninth session), and
+// starts that differ by 1e-4 l0 give -1.8 to +0.9 % (tenth session: sd 1.0 %). The test
+// takes the mean over an ensemble: the start as computed, and starts whose fluid
+// positions are moved by up to 1e-4 l0 (seeded), so the mean's own scatter (about
+// 1.0 % / sqrt(6) = 0.4 %) sits well inside the bound's distance from the measured mean.
+// Measured on 2026-12-17 (CPU, six members): -1.1 %; at l0 = 5 mm (one run, 2026-12-16)
+// +0.7 to +0.9 %; with the uncorrected default gradient 0.823 s (-5.2 %, fit).
 TEST(Sloshing, FirstModeStartedFromItsVelocityHasTheFirstModePeriod) {
+  constexpr unsigned kMembers = 6;
   const double T1 = first_mode_period(0.5, 0.2, 9.81);
-  const double period =
-      centre_of_mass_period(first_mode_case(0.01, 0.02, "gradient_correction = \"matrix\""), 1.9);
-  print_period("first mode, matrix-corrected gradient", period, T1);
-  EXPECT_NEAR(period, T1, 0.02 * T1);
+  double sum = 0;
+  for (unsigned seed = 0; seed < kMembers; ++seed) {
+    Case c = first_mode_case(0.01, 0.02, "gradient_correction = \"matrix\"");
+    if (seed > 0) perturb(c, 1e-4, seed);
+    const double period = centre_of_mass_period(c, 1.9);
+    print_period("member " + std::to_string(seed), period, T1);
+    sum += period;
+  }
+  const double mean = sum / kMembers;
+  print_period("first mode, matrix-corrected gradient, ensemble mean", mean, T1);
+  EXPECT_NEAR(mean, T1, 0.02 * T1);
 }
 
 // Forced three cycles (A = 5 mm) at f1 and at f1 / 2. Linear theory of the first mode,
