@@ -87,6 +87,7 @@ void viscosity_rows(const ParticleView& p, const StageConstants& k, const Bucket
 void collision_rows(const ParticleView& p, const StageConstants& k, const BucketView& g,
                     const GridGeometry& geo, real drift, CandidateSoa& s) {
   fill_velocity_soa(p, s);
+  fill_count_mask(s);
   const CollisionTerm term{{p, k}};
   const real cd = k.collision_distance;
   for_each_target_near(

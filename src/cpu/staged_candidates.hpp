@@ -42,17 +42,24 @@ void fill_soa(const ParticleView& p, CandidateSoa& s, int num_values, Counts cou
     std::fill(all[f]->begin() + p.n, all[f]->end(), real(0));
   }
   s.counts.resize(n);
-  s.count_mask.resize(n + kSoaLanes);
-  std::fill(s.count_mask.begin() + p.n, s.count_mask.end(), real(0));
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < p.n; ++i) {
     s.x[i] = p.pos[i].x;
     s.y[i] = p.pos[i].y;
     s.z[i] = p.pos[i].z;
     s.counts[i] = counts(i);
-    s.count_mask[i] = s.counts[i] ? real(1) : real(0);
     values(i, s);
   }
+}
+
+// s.count_mask from s.counts, zero in the padding: for the passes that read it
+// (near_rows.hpp's), not every fill.
+inline void fill_count_mask(CandidateSoa& s) {
+  const int n = int(s.counts.size());
+  s.count_mask.resize(std::size_t(n) + kSoaLanes);
+  std::fill(s.count_mask.begin() + n, s.count_mask.end(), real(0));
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) s.count_mask[i] = s.counts[i] ? real(1) : real(0);
 }
 
 // Row r of bucket b: its three x-neighbours, consecutive buckets, one particle range

@@ -14,10 +14,12 @@
 
 namespace mps {
 
-// Open MPI's extension; a library that cannot say is taken as not CUDA-aware.
+// Open MPI's extension; a library that cannot say is taken as not CUDA-aware. Asked
+// once: the library does not change during a run, and a refresh asks four times a step.
 bool mpi_takes_device_memory() {
 #if defined(MPIX_CUDA_AWARE_SUPPORT)
-  return MPIX_Query_cuda_support() == 1;
+  static const bool aware = MPIX_Query_cuda_support() == 1;
+  return aware;
 #else
   return false;
 #endif
