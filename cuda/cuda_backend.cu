@@ -255,9 +255,10 @@ void CudaBackend::collision(double) {
 
 void CudaBackend::density_and_pressure(double dt) {
   const StageArgs a = args();
-  launch_number_density(a);
   // The step's dt is on the device since viscosity_and_predict (a graph's node copies it).
-  if (k_.continuity) launch_advance_compression(a, dt > 0 ? dt_d_.get() : zero_dt_d_.get());
+  const double* d_dt = dt > 0 ? dt_d_.get() : zero_dt_d_.get();
+  launch_number_density(a, d_dt);
+  if (k_.continuity) launch_advance_compression(a, d_dt);
   if (k_.wall_extrapolation) launch_wall_pressure(a);
 }
 
@@ -322,7 +323,7 @@ void CudaBackend::neighbour_pass(Stage stage) {
     case kCollision:
       return launch_collision(a);
     case kDensity:
-      return launch_number_density(a);
+      return launch_number_density(a, zero_dt_d_.get());
     case kMinPressure:
       return launch_min_pressure(a);
     case kGradient:

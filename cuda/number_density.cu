@@ -8,18 +8,19 @@
 namespace mps::cuda {
 
 template <class W>
-void launch_density_pass(const StageArgs& a) {
+void launch_density_pass(const StageArgs& a, const double* d_dt) {
   if (a.k.continuity)
-    launch_engine(ContinuityDensityTerm<W>{a.p, a.k}, a.g, a.cfg, a.stream, "continuity density");
+    launch_engine(ContinuityDensityTerm<W>{a.p, a.k, d_dt}, a.g, a.cfg, a.stream,
+                  "continuity density");
   else
     launch_engine(NumberDensityTerm<W>{a.p, a.k}, a.g, a.cfg, a.stream, "number density");
 }
 
-void launch_number_density(const StageArgs& a) {
+void launch_number_density(const StageArgs& a, const double* d_dt) {
   if (a.scheme == Scheme::kPFlow)
-    launch_density_pass<PFlowWeights>(a);
+    launch_density_pass<PFlowWeights>(a, d_dt);
   else
-    launch_density_pass<TextbookWeights>(a);
+    launch_density_pass<TextbookWeights>(a, d_dt);
 }
 
 void launch_advance_compression(const StageArgs& a, const double* d_dt) {

@@ -27,7 +27,8 @@ struct StageArgs {
 // Neighbour passes: raw results in accel / number_density + pressure / min_pressure.
 void launch_viscosity(const StageArgs& a);
 void launch_collision(const StageArgs& a);
-void launch_number_density(const StageArgs& a);
+// d_dt: the step's dt on the device (the continuity model's mid-step; 0 for output).
+void launch_number_density(const StageArgs& a, const double* d_dt);
 void launch_min_pressure(const StageArgs& a);
 void launch_pressure_gradient(const StageArgs& a);
 void launch_particle_shift(const StageArgs& a);

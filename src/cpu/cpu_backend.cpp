@@ -107,6 +107,7 @@ class CpuBackend final : public StepBackend {
     for_each_particle(p.n, [&](int i) { apply_collision(p, i, real(dt)); });
   }
   void density_and_pressure(double dt) override {
+    density_dt_ = dt;
     neighbour_pass(kDensity);
     if (k_.continuity) {
       const ParticleView p = view();
@@ -242,6 +243,7 @@ class CpuBackend final : public StepBackend {
   std::vector<real> sent_values_, received_values_;
   CandidateSoa soa_;           // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
+  double density_dt_ = 0;  // the continuity model's step in the density pass
   long active_ = 0, sorts_ = 0;
   // The rebuild check of an engine that sorts when due: the positions at the last sort,
   // and whether the next sort is due.
@@ -340,7 +342,7 @@ void CpuBackend::neighbour_pass(Stage stage) {
       case kCollision:
         return run_bucket_loop(CollisionTerm{p, k_}, g);
       case kDensity:
-        if (k_.continuity) return run_bucket_loop(ContinuityDensityTerm<W>{p, k_}, g);
+        if (k_.continuity) return run_bucket_loop(ContinuityDensityTerm<W>{p, k_, &density_dt_}, g);
         return run_bucket_loop(NumberDensityTerm<W>{p, k_}, g);
       case kMinPressure:
         return run_bucket_loop(MinPressureTerm{p, k_}, g);

@@ -47,9 +47,10 @@ template <class W>
 struct ContinuityDensityTerm {
   ParticleView p;
   StageConstants k;
+  const double* dt;  // the step's (0 for the output's pass), on the pass's side
   struct Self {
     Vec3 r, u;
-    real e;
+    real e, half_dt;
     std::int8_t type;
   };
   struct Other {
@@ -61,7 +62,9 @@ struct ContinuityDensityTerm {
   using Acc = ContinuityAcc;
 
   MPS_HD bool applies(int i) const { return is_active(p.type[i]); }
-  MPS_HD Self self(int i) const { return {p.pos[i], p.vel[i], p.compression[i], p.type[i]}; }
+  MPS_HD Self self(int i) const {
+    return {p.pos[i], p.vel[i], p.compression[i], real(0.5 * *dt), p.type[i]};
+  }
   MPS_HD Other other(int j) const {
     const Point q = point_of(p, j);
     return {q.r, p.vel[j], p.compression[j], q.type, is_fluid(q.type) || p.body[j] == kFluidCopy};
@@ -71,8 +74,14 @@ struct ContinuityDensityTerm {
     const real r2 = norm2(d);
     acc.density += density_pair<W>(r2, is_active(o.type), k.re_density);
     if (!is_fluid(s.type) || !is_active(o.type)) return;
-    if (pair_within(r2, k.re_gradient))
-      acc.divergence += dot(o.u - s.u, d) * gradient_weight<W>(r2, k.re_gradient);
+    // The divergence at the predictor's mid-step (r* - dt u*/2): the pair's term is the
+    // rate of change of a function of its distance, whose second derivative, taken at
+    // the step's end, would add a compression of order (dt du)^2 every step (see below).
+    const Vec3 du = o.u - s.u;
+    const Vec3 dm = d - s.half_dt * du;
+    const real rm2 = norm2(dm);
+    if (pair_within(rm2, k.re_gradient))
+      acc.divergence += dot(du, dm) * gradient_weight<W>(rm2, k.re_gradient);
     if (o.fluid && pair_within(r2, k.re_laplacian))
       acc.diffusion +=
           (o.e - s.e - dot(k.hydrostatic_compression, d)) * W::laplacian(root(r2), k.re_laplacian);

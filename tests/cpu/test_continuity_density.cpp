@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -39,7 +40,8 @@ struct ContinuityTank {
   }
   // The compressions' rates of change, left in pressure by the pass.
   std::vector<real> rates() {
-    all_pairs(ContinuityDensityTerm<PFlowWeights>{host_view(c.particles), k},
+    const double at_rest = 0;  // no step: the rates at the particles' positions
+    all_pairs(ContinuityDensityTerm<PFlowWeights>{host_view(c.particles), k, &at_rest},
               int(c.particles.size()));
     return c.particles.pressure;
   }
@@ -153,6 +155,75 @@ TEST(ContinuityDensity, AdvanceIntegratesTheRate) {
   p.pressure[i] = real(7);
   advance_compression(host_view(p), int(i), real(0), t.k);
   EXPECT_NEAR(p.compression[i], 2e-3, 1e-9);
+}
+
+// A pair's divergence term is the rate of change of a function of its distance alone,
+// (u_j - u_i) . r_ij w(r) / r^2 = dF(r)/dt with F' = w(r) / r, so when every particle
+// comes back to where it started the exact integral of -div u is zero. A shear that
+// oscillates about the lattice (div u = 0, but every pair off the axes closes and opens)
+// is integrated here as the solver does: the rate at the predicted positions r* and
+// velocities u* (r* = r + dt u*), then e += dt de/dt. Taken at r*, the step's end, the
+// rate of g(t) = F(|r_ij(t)|) is off its step's mean by g'' dt / 2, with
+// g'' = F'' rdot^2 + F' (|u_ij|^2 - rdot^2) / r (the pair's radial acceleration on a
+// straight path): a compression that only grows (isotropic noise: the F'' part wins, e
+// grows) or only falls (this shear: the second). Taken at the step's middle, r* - dt u*
+// / 2, it is the mean to that order.
+struct ShearCycle {
+  double left = 0;       // the compression of a particle in the middle after the cycles
+  double predicted = 0;  // -(d / n0_G) g'' dt^2 / 2, summed over its steps and pairs
+};
+ShearCycle oscillating_shear(int steps, int periods, bool rate_at_step_end) {
+  ContinuityTank t;
+  ParticleSet& p = t.c.particles;
+  t.k.hydrostatic_compression = {};
+  t.k.density_diffusion = 0;  // the divergence alone
+  const std::vector<Vec3> start = p.position;
+  std::size_t centre = 0;  // the fluid particle nearest (0.05, 0.1), mid-water
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (std::hypot(start[i].x - 0.05, start[i].y - 0.1) <
+        std::hypot(start[centre].x - 0.05, start[centre].y - 0.1))
+      centre = i;
+  const double pi = std::acos(-1.0), amplitude = 0.2, dt = 1.0 / steps;
+  const double yc = start[centre].y, re = 2.1 * t.c.physics.l0;
+  const auto shear = [&](int step) { return amplitude * std::sin(2 * pi * step / steps); };
+  const double at_end = 0, *pass_dt = rate_at_step_end ? &at_end : &dt;
+  ShearCycle out;
+  for (int n = 0; n < steps * periods; ++n) {
+    const double rate = (shear(n + 1) - shear(n)) / dt;  // the step's shear rate
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double y = double(start[i].y) - yc;
+      p.position[i].x = real(double(start[i].x) + shear(n + 1) * y);
+      p.velocity[i] = {real(rate * y), 0, 0};
+    }
+    for (std::size_t j = 0; j < p.size(); ++j) {  // w = re / r - r / re
+      const double dx = double(p.position[j].x) - double(p.position[centre].x);
+      const double dy = double(p.position[j].y) - double(p.position[centre].y);
+      const double r = std::hypot(dx, dy), u = rate * (double(start[j].y) - yc);
+      if (j == centre || r >= re) continue;
+      const double rdot = u * dx / r, f1 = re / (r * r) - 1 / re, f2 = -2 * re / (r * r * r);
+      const double g2 = f2 * rdot * rdot + f1 * (u * u - rdot * rdot) / r;
+      out.predicted -= double(t.k.divergence_scale) * g2 * dt * dt / 2;
+    }
+    all_pairs(ContinuityDensityTerm<PFlowWeights>{host_view(p), t.k, pass_dt}, int(p.size()));
+    for (std::size_t i = 0; i < p.size(); ++i)
+      advance_compression(host_view(p), int(i), real(dt), t.k);
+  }
+  out.left = p.compression[centre];
+  return out;
+}
+
+TEST(ContinuityDensity, CompressionReturnsWhenTheParticlesDo) {
+  const ShearCycle end40 = oscillating_shear(40, 2, true), end80 = oscillating_shear(80, 2, true);
+  const ShearCycle mid40 = oscillating_shear(40, 2, false);
+  std::printf("compression left after two cycles: at the step's end %.3e (40 steps a cycle, "
+              "predicted %.3e), %.3e (80, predicted %.3e); mid-step %.3e (40)\n",
+              end40.left, end40.predicted, end80.left, end80.predicted, mid40.left);
+  // the step's-end rate: the drift the expansion predicts, first order in dt
+  EXPECT_NEAR(end40.left, end40.predicted, 0.05 * std::abs(end40.predicted));
+  EXPECT_NEAR(end80.left, end80.predicted, 0.05 * std::abs(end80.predicted));
+  EXPECT_NEAR(end40.left / end80.left, 2.0, 0.2);
+  // the solver's mid-step rate: less than a hundredth of it
+  EXPECT_LT(std::abs(mid40.left), 0.01 * std::abs(end40.left));
 }
 
 TEST(ContinuityDensity, CaseKeys) {
