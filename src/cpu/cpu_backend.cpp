@@ -243,7 +243,7 @@ class CpuBackend final : public StepBackend {
   std::vector<real> sent_values_, received_values_;
   CandidateSoa soa_;           // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
-  double density_dt_ = 0;  // the continuity model's step in the density pass
+  double density_dt_ = 0;      // the continuity model's step in the density pass
   long active_ = 0, sorts_ = 0;
   // The rebuild check of an engine that sorts when due: the positions at the last sort,
   // and whether the next sort is due.

@@ -215,9 +215,10 @@ ShearCycle oscillating_shear(int steps, int periods, bool rate_at_step_end) {
 TEST(ContinuityDensity, CompressionReturnsWhenTheParticlesDo) {
   const ShearCycle end40 = oscillating_shear(40, 2, true), end80 = oscillating_shear(80, 2, true);
   const ShearCycle mid40 = oscillating_shear(40, 2, false);
-  std::printf("compression left after two cycles: at the step's end %.3e (40 steps a cycle, "
-              "predicted %.3e), %.3e (80, predicted %.3e); mid-step %.3e (40)\n",
-              end40.left, end40.predicted, end80.left, end80.predicted, mid40.left);
+  std::printf(
+      "compression left after two cycles: at the step's end %.3e (40 steps a cycle, "
+      "predicted %.3e), %.3e (80, predicted %.3e); mid-step %.3e (40)\n",
+      end40.left, end40.predicted, end80.left, end80.predicted, mid40.left);
   // the step's-end rate: the drift the expansion predicts, first order in dt
   EXPECT_NEAR(end40.left, end40.predicted, 0.05 * std::abs(end40.predicted));
   EXPECT_NEAR(end80.left, end80.predicted, 0.05 * std::abs(end80.predicted));
