@@ -109,6 +109,7 @@ class CpuBackend final : public StepBackend {
   void density_and_pressure(double dt) override {
     density_dt_ = dt;
     neighbour_pass(kDensity);
+    density_dt_ = 0;  // a pass alone (Solver::neighbour_pass) advances nothing, as CUDA's
     if (k_.continuity) {
       const ParticleView p = view();
       for_each_particle(p.n, [&](int i) { advance_compression(p, i, real(dt), k_); });
@@ -243,7 +244,7 @@ class CpuBackend final : public StepBackend {
   std::vector<real> sent_values_, received_values_;
   CandidateSoa soa_;           // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
-  double density_dt_ = 0;      // the continuity model's step in the density pass
+  double density_dt_ = 0;      // the continuity model's step, in density_and_pressure's pass
   long active_ = 0, sorts_ = 0;
   // The rebuild check of an engine that sorts when due: the positions at the last sort,
   // and whether the next sort is due.
