@@ -64,6 +64,9 @@ struct CheckpointState {
   double n0_density = 0, n0_gradient = 0, n0_laplacian = 0, lambda0 = 0;
   std::string case_text;  // the case file's text, overrides included
   std::string case_path;
+  // One process's run with an engine that sorts when due: the positions of its last sort
+  // (Solver::last_sort_positions), one per particle in the file's order; else empty.
+  std::vector<Vec3> last_sort_positions;
 };
 
 // Full-precision state; written atomically (temporary name, then rename). With a share,

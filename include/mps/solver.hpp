@@ -72,6 +72,8 @@ struct SolverStart {
   double time = 0;
   long step = 0;
   double dt = 0;
+  // The last sort's positions, where the checkpoint kept them (Solver::last_sort_positions).
+  std::vector<Vec3> last_sort_positions;
 };
 
 // Seconds spent per stage since the last reset (wall clock on the CPU, GPU time on CUDA).
@@ -119,6 +121,9 @@ class Solver {
   // The next step sorts and rebuilds its neighbour structures whatever the rebuild
   // check says: checkpoints are rebuild points, so a restart continues bit for bit.
   void request_rebuild();
+  // Where the engine sorts only when due (CPU simd-kept): the positions its buckets were
+  // built from, which a checkpoint keeps instead of being a rebuild point; else empty.
+  std::vector<Vec3> last_sort_positions() const;
 
   // Domain decomposition: the hooks are called inside step(); the host arrays are the
   // rank's local particles (owned and halo copies) between pull_host() and push_host().

@@ -690,7 +690,11 @@ class Run {
   // previous file's, comes back from the next wait); shared, every rank writes it now.
   int checkpoint() {
     const OutputTimer timer(*this);
-    const CheckpointState state = make_checkpoint_state(s_, c_, rs_);
+    CheckpointState state = make_checkpoint_state(s_, c_, rs_);
+    // One process's particles are the file's, in the solver's order: an engine that sorts
+    // when due keeps its last sort's buckets through the file; elsewhere a checkpoint is
+    // a rebuild point (below), so that a restart continues bit for bit either way.
+    if (w_.size() == 1 && !share_) state.last_sort_positions = s_.last_sort_positions();
     std::string error;
     std::shared_ptr<ParticleCopy> copy;
     if (share_) {
@@ -708,7 +712,7 @@ class Run {
       return 2;
     }
     if (writes()) remember_good(copy);
-    s_.request_rebuild();
+    if (state.last_sort_positions.empty()) s_.request_rebuild();
     last_checkpoint_ = Clock::now();
     checkpoint_step_ = s_.step_count();
     return 0;
@@ -855,9 +859,11 @@ int run_case(const RunOptions& opt, World& w) {
 
   std::unique_ptr<Partition> part;
   std::unique_ptr<Solver> solver;
-  const SolverStart start =
-      in.restart ? SolverStart{in.state.time, in.state.step, restart_dt(c.physics, in.state.dt)}
-                 : SolverStart{};
+  SolverStart start;
+  if (in.restart) {
+    start = {in.state.time, in.state.step, restart_dt(c.physics, in.state.dt), {}};
+    if (w.size() == 1) start.last_sort_positions = std::move(in.state.last_sort_positions);
+  }
   if (!agree(w, attempt([&] {
                part = w.partition(c.physics, c.run, in.particles);
                solver = make_solver(backend, c.physics, part->local_particles(in.particles),

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -188,6 +190,16 @@ class CpuBackend final : public StepBackend {
   void push_host(bool resized) override {
     if (resized) resize_scratch();
     rebuild_ = true;  // a hook changed the state: its order and buckets are not known
+    restored_sort_ = false;
+  }
+  std::vector<Vec3> last_sort_positions() const override {
+    const bool kept = engine_->sorts_when_due && !rebuild_ && !restored_sort_;
+    return kept ? sorted_position_ : std::vector<Vec3>{};
+  }
+  void restore_last_sort(std::vector<Vec3> positions) override {
+    if (!engine_->sorts_when_due || positions.size() != particles_.size()) return;
+    sorted_position_ = std::move(positions);
+    restored_sort_ = true;
   }
 
   // The halo is rebuilt with the sort: every step, or when due (sorts_when_due).
@@ -248,7 +260,8 @@ class CpuBackend final : public StepBackend {
   long active_ = 0, sorts_ = 0;
   // The rebuild check of an engine that sorts when due: the positions at the last sort,
   // and whether the next sort is due.
-  std::vector<Vec3> sorted_position_;
+  std::vector<Vec3> sorted_position_;  // sorts_when_due: at the last sort (NaN: inactive)
+  bool restored_sort_ = false;         // the next sort keys by sorted_position_ (a restart)
   bool rebuild_ = true;
   double stage_t0_ = 0;
   std::array<double, kNumStages> stage_seconds_{};
@@ -262,9 +275,14 @@ void CpuBackend::sort_by_bucket() {
   const int n = static_cast<int>(particles_.size());
   const GridGeometry& g = grid_.geometry();
   const int nb = grid_.num_buckets();
+  // A restart keys by the positions of the run's last sort: the particles are still in
+  // its order, so the sort keeps them there and rebuilds its buckets.
+  const bool restored = std::exchange(restored_sort_, false);
   sort_keys_.resize(n);
   for_each_particle(n, [&](int i) {
-    int b = is_active(particles_.type[i]) ? bucket_of(particles_.position[i], g) : -1;
+    const Vec3 r = restored ? sorted_position_[i] : particles_.position[i];
+    const bool sorted_active = restored ? !std::isnan(r.x) : is_active(particles_.type[i]);
+    const int b = sorted_active ? bucket_of(r, g) : -1;
     if (b < 0) particles_.type[i] = kInactive;
     sort_keys_[i] = b < 0 ? nb : b;
   });
@@ -285,7 +303,11 @@ void CpuBackend::sort_by_bucket() {
   order_.resize(n);
   for (int i = 0; i < n; ++i) order_[start[sort_keys_[i]]++] = i;
   particles_.reorder(order_);
-  if (engine_->sorts_when_due) sorted_position_ = particles_.position;
+  if (engine_->sorts_when_due && !restored) {
+    sorted_position_ = particles_.position;
+    const real unsorted = std::numeric_limits<real>::quiet_NaN();
+    for (int i = int(active_); i < n; ++i) sorted_position_[i] = {unsorted, unsorted, unsorted};
+  }
   rebuild_ = false;
   ++sorts_;
 }

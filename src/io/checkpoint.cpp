@@ -14,6 +14,7 @@ namespace {
 static_assert(sizeof(Vec3) == 3 * sizeof(real), "Vec3 must be three packed reals");
 
 constexpr int kFormatVersion = 1;
+const char* const kLastSort = "last_sort_positions";  // optional: an N x 3 table
 
 std::string where(const std::string& path) {
   return "checkpoint '" + path + "': ";
@@ -47,6 +48,9 @@ void write_state(hid_t f, const CheckpointState& s, const FileShare& share) {
   h5::write_attribute<double>(f, "lambda0", s.lambda0);
   write_string(f, "case_text", s.case_text, share);
   write_string(f, "case_path", s.case_path, share);
+  if (!s.last_sort_positions.empty())  // one process's file only (the runner's rule)
+    h5::write_dataset<real>(f, kLastSort, s.last_sort_positions.data(),
+                            s.last_sort_positions.size(), 3);
 }
 
 // The marker and real size come first: a foreign file or another build's checkpoint
@@ -80,6 +84,17 @@ CheckpointState read_state(hid_t f) {
   return s;
 }
 
+// The optional last sort's positions, one row per particle of the file.
+std::vector<Vec3> read_last_sort(hid_t f, std::size_t particles) {
+  if (H5Lexists(f, kLastSort, H5P_DEFAULT) <= 0) return {};
+  const auto shape = h5::dataset_shape(f, kLastSort);
+  if (shape.size() != 2 || shape[1] != 3 || shape[0] != particles)
+    throw IoError(std::string(kLastSort) + " is not one row of 3 per particle");
+  std::vector<Vec3> positions(particles);
+  h5::read_dataset<real>(f, kLastSort, positions.data(), 3 * particles);
+  return positions;
+}
+
 }  // namespace
 
 void write_checkpoint(const std::string& path, const ParticleSet& particles,
@@ -111,6 +126,7 @@ void read_checkpoint(const std::string& path, ParticleSet& particles, Checkpoint
     // Read into temporaries so a failure leaves the caller's objects untouched.
     CheckpointState s = read_state(file.get());
     ParticleSet p = h5::read_particles(file.get());
+    s.last_sort_positions = read_last_sort(file.get(), p.size());
     state = std::move(s);
     particles = std::move(p);
   } catch (const IoError& e) {

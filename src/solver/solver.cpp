@@ -45,6 +45,7 @@ Solver::Solver(BackendFactory make_backend, const PhysicsParams& params, Particl
     dt_ = next_dt(
         std::max(max_fluid_speed(host_view(particles)), real(max_solid_speed(params_, time_))));
   backend_ = make_backend(StepContext{params_, k_, *grid_}, std::move(particles), options);
+  if (!start.last_sort_positions.empty()) backend_->restore_last_sort(start.last_sort_positions);
 }
 
 Solver::~Solver() = default;
@@ -149,6 +150,9 @@ const std::vector<real>& Solver::host_min_pressure() {
 }
 void Solver::request_rebuild() {
   backend_->request_rebuild();
+}
+std::vector<Vec3> Solver::last_sort_positions() const {
+  return backend_->last_sort_positions();
 }
 ParticleSet& Solver::local_particles() {
   return backend_->local_particles();

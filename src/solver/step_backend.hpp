@@ -37,6 +37,13 @@ class StepBackend {
   virtual void sort_by_bucket() = 0;
   // The next sort_by_bucket() sorts and rebuilds whatever the rebuild check says.
   virtual void request_rebuild() = 0;
+  // An engine that sorts only when due reads buckets built from the positions of the last
+  // sort: those positions (NaN where a particle was sorted as inactive), so that a
+  // checkpoint need not be a rebuild point; empty where the engine has none to keep.
+  virtual std::vector<Vec3> last_sort_positions() const { return {}; }
+  // A restart's: the next sort_by_bucket() takes its buckets from these positions (the
+  // particles are in that sort's order), as the run that wrote them did.
+  virtual void restore_last_sort(std::vector<Vec3> /*positions*/) {}
   // Moves the wall and dummy particles of the moving bodies (before the sort).
   virtual void move_solids(const RigidSteps& steps) = 0;
   // Proc 2 to Proc 5 at the step's dt.

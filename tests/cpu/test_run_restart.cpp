@@ -72,6 +72,21 @@ TEST_F(RunRestart, RestartedRunIsBitwiseIdenticalAndContinuesTheFolder) {
   EXPECT_NE(log.find("# --set output.interval=0.01"), std::string::npos);
 }
 
+// simd-kept sorts only when a pair could have closed the bucket skin, so its sums depend
+// on where the last sort was: the checkpoint keeps that sort's positions (not a rebuild
+// point), and the uninterrupted run, which wrote none, is matched to the last bit.
+// (Before the positions were kept, snapshots after the restart differed in the last bits.)
+TEST_F(RunRestart, KeptBucketsRestartBitwiseIdenticalWithoutCheckpointsInTheWholeRun) {
+  const std::string kept = kRun + "--engine simd-kept ";
+  ASSERT_EQ(mpsflow(kept + "--out whole --steps 900").code, 0);
+  ASSERT_EQ(mpsflow(kept + "--out parts --steps 450 --checkpoint-every 150").code, 0);
+  const Result r = mpsflow(
+      "run --restart parts/checkpoint_0000000450.h5 --backend cpu --threads 1 --quiet "
+      "--steps 900 --engine simd-kept");
+  ASSERT_EQ(r.code, 0) << r.err;
+  expect_same_snapshots(dir_ / "whole", dir_ / "parts");
+}
+
 TEST_F(RunRestart, EndTimeAndOverridesSurviveARestart) {
   ASSERT_EQ(mpsflow(kRun + "--out whole --end-time 0.03").code, 0);
   ASSERT_EQ(mpsflow(kRun + "--out parts --end-time 0.03 --steps 200 --checkpoint-every 100").code,
