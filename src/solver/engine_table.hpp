@@ -52,9 +52,9 @@ struct EngineEntry {
   // lanes-th entry, their sums combined by warp shuffles (list-lanesN until measured).
   int list_lanes = 1;
   // CPU: sorts by bucket only when a pair could have closed the bucket skin since the last
-  // sort (the list engine's rule), not every step. Its sums are the same pairs in
-  // another order, so a restart matches an uninterrupted run only where both wrote the
-  // same checkpoints (a checkpoint is a rebuild point).
+  // sort (the list engine's rule), not every step. Its sums then depend on where the last
+  // sort was, which a checkpoint keeps (Solver::last_sort_positions), so a restart still
+  // matches an uninterrupted run to the last bit.
   bool sorts_when_due = false;
 };
 
@@ -94,9 +94,9 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "list-lanes4, the least pressure found by the gradient pass's first walk", kDefaultListBuilder,
      true, 4},
-    {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
+    {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, false, 0,
      "density, viscosity, collision, least pressure, gradient by vectorised rows (others as opt1)"},
-    {"simd-kept", Backend::kCpu, Engine::kSimd, 0, 0, false, false, 0.2,
+    {"simd-kept", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0.2,
      "simd, sorting by bucket only when the bucket skin could have been closed",
      kDefaultListBuilder, false, 1, true},
     {"opt1", Backend::kCpu, Engine::kOpt1, 0, 0, false, false, 0,
