@@ -3,7 +3,8 @@
 
 usage: plot_probes.py PROBES.csv OUT.png [--reference REF.csv] [--only NAME ...]
                       [--nondim H [--rho RHO] [--g G]] [--match NAME=REFCOLUMN ...]
-                      [--window T0 T1] [--onset LEVEL]
+                      [--window T0 T1] [--onset LEVEL] [--label TEXT]
+                      [--also OTHER.csv=LABEL ...] [--ylim LO HI] [--xlim LO HI]
 A reference CSV (e.g. an experiment) is drawn over the probe of the same column name
 (or the column --match names); its first column is time.
 --nondim H plots dam-break units: t* = t sqrt(g/H), and pressures [Pa] as
@@ -11,6 +12,8 @@ p* = p / (rho g H) (the reference must then be in t* and p*).
 --window T0 T1 prints each plotted probe's mean over T0 <= t <= T1 (in the plotted
 time unit) and, with a reference, the reference's mean (trapezoidal, linear between its
 points); --onset LEVEL prints the first time each crosses LEVEL (linear interpolation).
+--also draws other runs' probes of the same names beside (e.g. another resolution),
+--ylim / --xlim fix the axes (an impact's spike otherwise sets the scale).
 """
 import argparse
 import csv
@@ -60,6 +63,34 @@ def onset(t, v, level):
     return float("nan")
 
 
+def scaled(args, t, values, name):
+    """Time and values in the plotted units (t*, p* with --nondim)."""
+    if not args.nondim:
+        return t, values
+    t = [x * math.sqrt(args.g / args.nondim) for x in t]
+    if name.endswith("[Pa]"):
+        values = [p / (args.rho * args.g * args.nondim) for p in values]
+    return t, values
+
+
+def summarise(args, name, t, values, ref, ref_name):
+    """Prints the --window mean and the --onset time of one run's probe (and the
+    reference's)."""
+    have_ref = ref is not None and ref_name in ref[1]
+    rt, rv = (ref[1][ref[0][0]], ref[1][ref_name]) if have_ref else (None, None)
+    if args.window:
+        t0, t1 = args.window
+        line = f"{name}: mean over [{t0}, {t1}] {window_mean(t, values, t0, t1):.4g}"
+        if have_ref:
+            line += f", reference {window_mean(rt, rv, t0, t1):.4g}"
+        print(line)
+    if args.onset is not None:
+        line = f"{name}: first crosses {args.onset} at {onset(t, values, args.onset):.4g}"
+        if have_ref:
+            line += f", reference at {onset(rt, rv, args.onset):.4g}"
+        print(line)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("probes")
@@ -72,6 +103,10 @@ def main():
     ap.add_argument("--match", nargs="*", default=[], metavar="NAME=REFCOLUMN")
     ap.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"))
     ap.add_argument("--onset", type=float, metavar="LEVEL")
+    ap.add_argument("--label", default="mpsflow")
+    ap.add_argument("--also", nargs="*", default=[], metavar="OTHER.csv=LABEL")
+    ap.add_argument("--ylim", nargs=2, type=float, metavar=("LO", "HI"))
+    ap.add_argument("--xlim", nargs=2, type=float, metavar=("LO", "HI"))
     args = ap.parse_args()
     header, cols = read(args.probes)
     names = [h for h in header[1:] if not args.only or h.split(" [")[0] in args.only]
@@ -80,37 +115,31 @@ def main():
         return 1
     ref = read(args.reference) if args.reference else None
     match = dict(m.split("=", 1) for m in args.match)
-    t = cols[header[0]]
-    time_label = header[0]
-    if args.nondim:
-        t = [x * math.sqrt(args.g / args.nondim) for x in t]
-        time_label = "t sqrt(g/H)"
+    time_label = "t sqrt(g/H)" if args.nondim else header[0]
+    runs = [(args.label, header, cols)]
+    for other in args.also:
+        path, _, other_label = other.partition("=")
+        runs.append((other_label or path,) + read(path))
     fig, axes = plt.subplots(len(names), 1, figsize=(7, 2.4 * len(names)), sharex=True,
                              squeeze=False)
     for ax, name in zip(axes[:, 0], names):
         short = name.split(" [")[0]
-        values, label = cols[name], name
-        if args.nondim and name.endswith("[Pa]"):
-            values = [p / (args.rho * args.g * args.nondim) for p in values]
-            label = short + " p/(rho g H)"
-        ax.plot(t, values, lw=0.8, label="mpsflow")
+        label = short + " p/(rho g H)" if args.nondim and name.endswith("[Pa]") else name
+        for run_label, run_header, run_cols in runs:
+            if name not in run_cols:
+                continue
+            t, values = scaled(args, run_cols[run_header[0]], run_cols[name], name)
+            ax.plot(t, values, lw=0.8, label=run_label)
+            summarise(args, f"{short} ({run_label})", t, values, ref, match.get(short, name))
         ref_name = match.get(short, name)
-        have_ref = ref is not None and ref_name in ref[1]
-        if have_ref:
-            rt, rv = ref[1][ref[0][0]], ref[1][ref_name]
-            ax.plot(rt, rv, "k.-", lw=0.8, label="reference")
+        if ref is not None and ref_name in ref[1]:
+            ax.plot(ref[1][ref[0][0]], ref[1][ref_name], "k.-", lw=0.8, label="reference")
+        if len(runs) > 1 or (ref is not None and ref_name in ref[1]):
             ax.legend()
-        if args.window:
-            t0, t1 = args.window
-            line = f"{short}: mean over [{t0}, {t1}] {window_mean(t, values, t0, t1):.4g}"
-            if have_ref:
-                line += f", reference {window_mean(rt, rv, t0, t1):.4g}"
-            print(line)
-        if args.onset is not None:
-            line = f"{short}: first crosses {args.onset} at {onset(t, values, args.onset):.4g}"
-            if have_ref:
-                line += f", reference at {onset(rt, rv, args.onset):.4g}"
-            print(line)
+        if args.ylim:
+            ax.set_ylim(*args.ylim)
+        if args.xlim:
+            ax.set_xlim(*args.xlim)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel(time_label)
