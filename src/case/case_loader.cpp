@@ -19,6 +19,7 @@
 #include <utility>
 
 #include "case/case_document.hpp"
+#include "case/fluid_jitter.hpp"
 #include "case/generator.hpp"
 #include "case/hydrostatic_start.hpp"
 #include "case/particle_file.hpp"
@@ -56,7 +57,8 @@ struct SectionSchema {
 const std::vector<SectionSchema>& schema() {
   static const std::vector<SectionSchema> sections = {
       {"case", {"name", "dim", "scheme"}},
-      {"particles", {"spacing", "lattice_offset", "file", "initial_pressure"}},
+      {"particles",
+       {"spacing", "lattice_offset", "file", "initial_pressure", "jitter", "jitter_seed"}},
       {"physics",
        {"density", "viscosity", "sound_speed", "gravity", "radius_density", "radius_gradient",
         "radius_laplacian", "clip_negative_pressure", "pressure_gradient", "gradient_correction",
@@ -350,6 +352,20 @@ bool read_hydrostatic_start(const CaseReader& r) {
     return true;
   }
   r.fail(key, *r.find(key), "must be \"zero\" or \"hydrostatic\" (got \"" + name + "\")");
+}
+
+// [particles] jitter (a fraction of l0, below half of it so that no two particles can
+// meet) and jitter_seed: the generated fluid moved off its lattice (fluid_jitter.hpp).
+// Returns the amplitude (0: none) and sets seed.
+double read_jitter(const CaseReader& r, unsigned& seed) {
+  const Key key{"particles", "jitter"}, seed_key{"particles", "jitter_seed"};
+  const double amplitude = r.number(key, Range{0, true, 0.5, false}, 0.0);
+  seed = static_cast<unsigned>(r.integer(seed_key, Range{0, true, 4294967295.0, true}, 1));
+  if (r.find(seed_key) != nullptr && r.find(key) == nullptr)
+    r.fail(seed_key, *r.find(seed_key), "a seed without [particles] jitter moves nothing");
+  if (amplitude > 0 && r.find({"particles", "file"}) != nullptr)
+    r.fail(key, *r.find(key), "jitter moves generated fluid; particles from a file start as given");
+  return amplitude;
 }
 
 void read_parallel(const CaseReader& r, RunParams& run) {
@@ -1395,6 +1411,8 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   read_parallel(r, c.run);
   c.run.probes = read_probes(doc, c.physics);
   const bool hydrostatic_start = read_hydrostatic_start(r);
+  unsigned jitter_seed = 1;
+  const double jitter = read_jitter(r, jitter_seed);
 
   if (r.find({"particles", "file"}) != nullptr) {
     read_particles_from_file(doc, r, max_particles, particles, c);
@@ -1410,6 +1428,9 @@ Case parse_case_limited(const std::string& text, const std::string& path,
       r.fail(key, *r.find(key), e.what());
     }
   }
+  // After the compression, which finds its columns on the lattice.
+  if (jitter > 0 && particles == Particles::kGenerate)
+    jitter_fluid(c.particles, c.physics.l0, c.physics.dim, jitter, jitter_seed);
   const double l0 = c.physics.l0;
   if (geometry.tank && doc.sections.count("fluid") > 0) {
     const TankLattice& tank = *geometry.tank;
