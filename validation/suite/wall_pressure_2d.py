@@ -9,7 +9,11 @@ the simulated P1 averaged over t* +-0.125 about each reference time (a time mean
 particle pressure at a wall is noisy; the reference is a smooth envelope).
 Until that case is in the tree the check is listed as pending. The case as shipped (c =
 48.5 m/s = 20 sqrt(g H), as the reference) at l0 = H/60, H/120 and H/240; the quick
-subset at H/30.
+subset at H/30. The flow after the impact is chaotic (two runs that differ only in the
+order of their float sums read mean p* 0.86 and 1.01 at H/60), so at each spacing of the
+full suite the lattice start has an ensemble beside it: ENSEMBLE_SEEDS starts with the
+fluid moved by up to JITTER l0 (`particles.jitter`), whose mean trace is the check's
+figure and whose members' spread is its uncertainty.
 """
 import csv
 import math
@@ -22,6 +26,8 @@ CASE = "cases/dambreak2d_pressure.toml"
 WINDOW = (3.0, 5.5)  # t*: after the impact peak, before the second impact
 HALF_WINDOW = 0.125  # t*: the simulated P1 is averaged over +-0.125 around each reference time
 TARGET = 0.10  # mean relative error of p* in the window (the reference is digitised)
+JITTER = 1e-4  # l0: the ensemble's starts differ at the rounding's scale, not the flow's
+ENSEMBLE_SEEDS = (1, 2, 3)  # with the lattice start, four members at each spacing
 
 
 def probe_series(run):
@@ -54,11 +60,22 @@ def spacing_run(l0):
     return f"dambreak2d_pressure_{l0 * 1e3:g}mm", [f"particles.spacing={l0!r}"]
 
 
+def ensemble(l0, quick):
+    """(label, overrides) of the ensemble's members at spacing l0, the lattice start
+    first (the quick subset: that one only)."""
+    label, overrides = spacing_run(l0)
+    seeds = () if quick else ENSEMBLE_SEEDS
+    return [(label, overrides)] + [
+        (f"{label}_seed{k}", overrides + [f"particles.jitter={JITTER!r}",
+                                          f"particles.jitter_seed={k}"]) for k in seeds]
+
+
 def variants(quick):
-    """(label, overrides): every spacing; the coarsest also with the smoothed output
-    pressure."""
-    runs = [spacing_run(l0) for l0 in spacings(quick)]
-    runs.append((runs[0][0] + "_smoothed", runs[0][1] + ['output.pressure="smoothed"']))
+    """(label, overrides): every spacing's ensemble; the coarsest lattice start also with
+    the smoothed output pressure."""
+    runs = [member for l0 in spacings(quick) for member in ensemble(l0, quick)]
+    first = spacing_run(spacings(quick)[0])
+    runs.append((first[0] + "_smoothed", first[1] + ['output.pressure="smoothed"']))
     return runs
 
 
@@ -85,8 +102,8 @@ def run(ctx):
     plt = common.plt()
     fig, ax = plt.subplots(figsize=(6, 4))
     rows, lines = [], []
+    members = {}  # spacing -> window means of its ensemble's members
     for label, overrides in variants(ctx.quick):
-        # the smoothed output pressure is CPU-only for now
         run_ = ctx.run(label, CASE, overrides)
         l0 = run_.l0
         t, p = probe_series(run_)
@@ -98,6 +115,10 @@ def run(ctx):
         arrival = t_star[above[0]] if len(above) else float("nan")
         sim = window_mean(t_star, p_star, ref["t_star"][keep], HALF_WINDOW)
         err = np.abs(sim - ref["p_star"][keep]) / ref["p_star"][keep]
+        if not label.endswith("_smoothed"):
+            members.setdefault(l0, []).append(sim)
+        if "_seed" in label:  # the ensemble's members enter its row, not a row each
+            continue
         ax.plot(t_star, p_star, "-", lw=0.5, alpha=0.6, label=f"{label}")
         rows += [common.Row("2D wall pressure P1", f"p* mean relative error, t* {WINDOW}",
                             run_.label, f"{err.mean():.1%}", f"<= {TARGET:.0%}",
@@ -107,6 +128,23 @@ def run(ctx):
         lines.append(f"- `{label}` (H/{H / l0:.0f}): mean relative error "
                      f"{err.mean():.1%} over {int(keep.sum())} points; first impact at "
                      f"t* = {arrival:.2f}.")
+    for l0, sims in members.items():
+        if len(sims) < 2:
+            continue
+        errs = [np.mean(np.abs(m - ref["p_star"][keep]) / ref["p_star"][keep]) for m in sims]
+        mean = np.mean(sims, axis=0)
+        err = np.mean(np.abs(mean - ref["p_star"][keep]) / ref["p_star"][keep])
+        label = spacing_run(l0)[0] + f"_ensemble{len(sims)}"
+        rows.append(common.Row("2D wall pressure P1",
+                               f"p* mean relative error of the {len(sims)} starts' mean trace",
+                               label, f"{err:.1%} (members {min(errs):.1%}-{max(errs):.1%})",
+                               f"<= {TARGET:.0%}", "pass" if err <= TARGET else "FAIL"))
+        lines.append(f"- `{label}` (l0 = {l0 * 1e3:g} mm): the mean of {len(sims)} starts "
+                     f"(the lattice and {len(sims) - 1} moved by up to {JITTER:g} l0): "
+                     f"mean relative error {err:.1%}; the members' own "
+                     f"{min(errs):.1%}-{max(errs):.1%}; window-mean p* "
+                     f"{np.mean(mean):.3f} against the reference's "
+                     f"{np.mean(ref['p_star'][keep]):.3f}.")
     ax.plot(ref["t_star"], ref["p_star"], "ko", mfc="none", label="De Courcy et al. 2024")
     ax.set(xlabel=r"$t\sqrt{g/H}$", ylabel=r"$p/(\rho g H)$", xlim=(0, 7))
     ax.grid(alpha=0.3)
