@@ -60,13 +60,12 @@ TEST(KeptOrder, SortingWhenDueMatchesSortingEveryStepToRounding) {
   EXPECT_LE(apart, std::max(10 * spread, 1e-4 * l0));
 }
 
-// Into the violent phase of the same case (to 0.2 s), every 97th step: the passes on the
-// buckets kept since the last sort against the same passes of a copy of the state that
-// sorts first, particle by particle. The pairs are the same, so only rounding may part
-// them; a pair missing from the kept buckets would change its particle's sum by a whole
-// term.
-TEST(KeptOrder, KeptBucketsHoldEveryPairIntoTheViolentPhase) {
-  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml");
+// The passes on the buckets kept since the last sort against the same passes of a copy
+// of the state that sorts first, particle by particle, every 97th step until `until`.
+// The pairs are the same, so only rounding may part them; a pair missing from the kept
+// buckets would change its particle's sum by a whole term.
+void expect_kept_buckets_hold_every_pair(const Case& c, double until,
+                                         std::initializer_list<Stage> stages) {
   SolverOptions o;
   o.engine = "simd-kept";
   const PhysicsParams physics = physics_for(Backend::kCpu, o, c.physics);
@@ -79,13 +78,13 @@ TEST(KeptOrder, KeptBucketsHoldEveryPairIntoTheViolentPhase) {
   };
   int checks = 0;
   double worst = 0;
-  while (s.time() < 0.2) {
+  while (s.time() < until) {
     s.step();
     if (s.step_count() % 97 != 0) continue;
     const ParticleSet state = s.host_particles();
     Solver sorted(make_cpu_backend, physics, state, o);
     sorted.sort();
-    for (const Stage stage : {kViscosity, kGradient}) {
+    for (const Stage stage : stages) {
       s.neighbour_pass(stage);
       sorted.neighbour_pass(stage);
       const std::vector<Vec3> kept = by_id(s.host_particles(), s.host_accel());
@@ -103,6 +102,27 @@ TEST(KeptOrder, KeptBucketsHoldEveryPairIntoTheViolentPhase) {
               checks, s.rebuild_count(), s.step_count(), worst);
   EXPECT_LT(s.rebuild_count(), s.step_count() / 2);
   EXPECT_LE(worst, 1e-4);  // float rounding of sums over about 20 neighbours: ~1e-6
+}
+
+// Into the violent phase of the same case (to 0.2 s).
+TEST(KeptOrder, KeptBucketsHoldEveryPairIntoTheViolentPhase) {
+  expect_kept_buckets_hold_every_pair(
+      load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml"), 0.2,
+      {kViscosity, kGradient});
+}
+
+// Beside a moving wall (the piston of cases/wavemaker2d.toml, through its 1 s ramp): the
+// viscosity pass, which walks the same pairs as every other pass. (Its gradient, matrix-
+// corrected beside extrapolated wall pressures, is not compared: a copy of the state
+// does not give it the same inputs; simd, sorting every step, parts from its copy by as
+// much, 0.76 of the largest sum, 2026-12-22.)
+TEST(KeptOrder, KeptBucketsHoldEveryPairBesideAMovingPiston) {
+  const std::string l0 = "0.02";
+  expect_kept_buckets_hold_every_pair(
+      load_case(std::string(MPS_SOURCE_DIR) + "/cases/wavemaker2d.toml",
+                {"tank.interior=[2.5,0.4]", "fluid.size=[2.49,0.19]", "domain.max=[2.6,0.8]",
+                 "particles.spacing=" + l0}),
+      1.5, {kViscosity});
 }
 
 }  // namespace

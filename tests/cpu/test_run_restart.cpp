@@ -1,6 +1,5 @@
-// Checkpoint and restart through the real binary, on the CPU backend (whose default
-// engine keeps its buckets between sorts and its checkpoints keep the last sort's
-// positions; on the GPU a checkpoint is a rebuild point of the lists, so there the
+// Checkpoint and restart through the real binary, on the CPU backend (which sorts every
+// step; on the GPU a checkpoint is also a rebuild point of the lists, so there the
 // uninterrupted run must checkpoint alike: tests/gpu/test_cuda_restart.cpp): a restarted
 // run equals an uninterrupted one to the last bit, continues the folder (numbering, particles.xmf,
 // run.log), keeps the newest two checkpoints, and SIGINT / SIGTERM stop with a checkpoint.
@@ -73,18 +72,17 @@ TEST_F(RunRestart, RestartedRunIsBitwiseIdenticalAndContinuesTheFolder) {
   EXPECT_NE(log.find("# --set output.interval=0.01"), std::string::npos);
 }
 
-// The default engine, simd-kept, sorts only when a pair could have closed the bucket
-// skin, so its sums depend on where the last sort was: the test above restarts it from a
-// checkpoint that keeps that sort's positions (no rebuild point) against a run that wrote
-// none (before the positions were kept, the snapshots after a restart differed in the last
-// bits). simd, which sorts every step, restarts alike.
-TEST_F(RunRestart, EngineSortingEveryStepRestartsBitwiseIdentical) {
-  const std::string every = kRun + "--engine simd ";
-  ASSERT_EQ(mpsflow(every + "--out whole --steps 900").code, 0);
-  ASSERT_EQ(mpsflow(every + "--out parts --steps 450 --checkpoint-every 150").code, 0);
+// simd-kept sorts only when a pair could have closed the bucket skin, so its sums depend
+// on where the last sort was: the checkpoint keeps that sort's positions (not a rebuild
+// point), and the uninterrupted run, which wrote none, is matched to the last bit.
+// (Before the positions were kept, snapshots after the restart differed in the last bits.)
+TEST_F(RunRestart, KeptBucketsRestartBitwiseIdenticalWithoutCheckpointsInTheWholeRun) {
+  const std::string kept = kRun + "--engine simd-kept ";
+  ASSERT_EQ(mpsflow(kept + "--out whole --steps 900").code, 0);
+  ASSERT_EQ(mpsflow(kept + "--out parts --steps 450 --checkpoint-every 150").code, 0);
   const Result r = mpsflow(
       "run --restart parts/checkpoint_0000000450.h5 --backend cpu --threads 1 --quiet "
-      "--steps 900 --engine simd");
+      "--steps 900 --engine simd-kept");
   ASSERT_EQ(r.code, 0) << r.err;
   expect_same_snapshots(dir_ / "whole", dir_ / "parts");
 }

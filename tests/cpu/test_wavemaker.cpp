@@ -7,6 +7,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "support/perturb.hpp"
 #include "support/wave_flume.hpp"
 
 namespace mps {
@@ -18,16 +19,29 @@ namespace {
 // far wall's reflection), H(x) = H0 exp(-delta x) may lose at most the 10 % over
 // the 0.6 m: delta < -ln(0.9) / 0.6 = 0.176 /m. Measured with the case's
 // matrix-corrected gradient and extrapolated wall pressure: 0.11 /m (0.01-0.21 /m with
-// nu = 0, c = 30 m/s or half the time step: single runs scatter); with the plain gradient
-// 1.25 /m (0.5-1.25 /m), 2026-12-16.
+// nu = 0, c = 30 m/s or half the time step); with the plain gradient 1.25 /m (0.5-1.25 /m),
+// 2026-12-16. Single runs scatter across the bound, so the test takes the mean decay over
+// an ensemble: the start as generated and three moved by up to 1e-4 l0. Measured on
+// 2026-12-22 (native build, 2 threads): the default engine simd 0.17, 0.11, 0.045, 0.042
+// /m, mean 0.092; simd-kept 0.30, 0.12, 0.23, 0.21, mean 0.21 (not yet explained: its
+// viscosity pass holds every pair beside the piston, KeptOrder.*Piston).
 TEST(Wavemaker, WaveKeepsItsHeightAlongTheFlume) {
-  const Case c = wave_flume::short_flume(0.02);
-  Solver s(c, {});
-  const auto heights = wave_flume::run_and_fit(s, c, {0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.2}, 2.0);
-  ASSERT_EQ(heights.size(), 7u) << "the run stopped with a non-finite speed";
-  const wave_flume::Decay decay = wave_flume::exponential_fit(heights);
-  wave_flume::report(0.02, heights, decay, wave_flume::theory_height(c));
-  EXPECT_LT(decay.rate, -std::log(0.9) / 0.6);
+  constexpr unsigned kMembers = 4;
+  double sum = 0;
+  for (unsigned seed = 0; seed < kMembers; ++seed) {
+    Case c = wave_flume::short_flume(0.02);
+    if (seed > 0) perturb(c, 1e-4, seed);
+    Solver s(c, {});
+    const auto heights = wave_flume::run_and_fit(s, c, {0.3, 0.45, 0.6, 0.75, 0.9, 1.05, 1.2}, 2.0);
+    ASSERT_EQ(heights.size(), 7u) << "member " << seed << " stopped with a non-finite speed";
+    const wave_flume::Decay decay = wave_flume::exponential_fit(heights);
+    std::cout << "  member " << seed << ":";
+    wave_flume::report(0.02, heights, decay, wave_flume::theory_height(c));
+    sum += decay.rate;
+  }
+  const double mean = sum / kMembers;
+  std::cout << "  ensemble mean decay " << mean << " /m\n";
+  EXPECT_LT(mean, -std::log(0.9) / 0.6);
 }
 
 // The check: the height at the gauge 0.6 m from the piston (3 h: the evanescent
