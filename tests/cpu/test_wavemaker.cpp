@@ -20,13 +20,14 @@ namespace {
 // the 0.6 m: delta < -ln(0.9) / 0.6 = 0.176 /m. Measured with the case's
 // matrix-corrected gradient and extrapolated wall pressure: 0.11 /m (0.01-0.21 /m with
 // nu = 0, c = 30 m/s or half the time step); with the plain gradient 1.25 /m (0.5-1.25 /m),
-// 2026-12-16. Single runs scatter across the bound, so the test takes the mean decay over
-// an ensemble: the start as generated and three moved by up to 1e-4 l0. Measured on
-// 2026-12-22 (native build, 2 threads): the default engine simd 0.17, 0.11, 0.045, 0.042
-// /m, mean 0.092; simd-kept 0.30, 0.12, 0.23, 0.21, mean 0.21 (not yet explained: its
-// viscosity pass holds every pair beside the piston, KeptOrder.*Piston).
+// 2026-12-16. Single runs scatter across the bound (sd about 0.08 /m), so the test takes
+// the mean decay over an ensemble: the start as generated and seven moved by up to 1e-4
+// l0 (the mean's own scatter about 0.03 /m). Measured on 2026-12-22 (native build, 2
+// threads), the default engine simd: 0.17, 0.11, 0.045, 0.042, -0.002, -0.008, 0.14, 0.24
+// /m, mean 0.093; simd-kept over the same eight starts 0.166, over twelve 0.137 (simd
+// 0.100): the same within the scatter.
 TEST(Wavemaker, WaveKeepsItsHeightAlongTheFlume) {
-  constexpr unsigned kMembers = 4;
+  constexpr unsigned kMembers = 8;
   double sum = 0;
   for (unsigned seed = 0; seed < kMembers; ++seed) {
     Case c = wave_flume::short_flume(0.02);
