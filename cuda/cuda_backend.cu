@@ -94,6 +94,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
       gradient_form_(context.params.gradient_form),
       gradient_correction_(context.params.gradient_correction),
       shifting_(context.params.shifting != Shifting::kNone),
+      solids_move_(!context.params.motions.empty()),
       cfg_(engine_config(options)),
       use_graphs_(options.cuda_graphs),
       host_(std::move(particles)),
@@ -117,6 +118,8 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   dt_d_.resize(1);
   zero_dt_d_.resize(1);
   MPS_CUDA_CHECK(cudaMemsetAsync(zero_dt_d_.get(), 0, sizeof(double), stream_));
+  moving_d_.resize(1);
+  MPS_CUDA_CHECK(cudaMemsetAsync(moving_d_.get(), 0, sizeof(RigidSteps), stream_));  // none yet
   reductions_d_.resize(4);
   MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
   timer_.enable(options.profile_stages);
@@ -238,6 +241,7 @@ void CudaBackend::sort_by_bucket() {
 
 void CudaBackend::move_solids(const RigidSteps& steps) {
   launch_move_solids(device_view(), steps, stream_);
+  moving_d_.upload(&steps, 1, stream_);  // pageable: the call returns once it is staged
 }
 
 void CudaBackend::viscosity_and_predict(double dt) {
@@ -259,7 +263,7 @@ void CudaBackend::density_and_pressure(double dt) {
   const double* d_dt = dt > 0 ? dt_d_.get() : zero_dt_d_.get();
   launch_number_density(a, d_dt);
   if (k_.continuity) launch_advance_compression(a, d_dt);
-  if (k_.wall_extrapolation) launch_wall_pressure(a);
+  if (k_.wall_extrapolation) launch_wall_pressure(a, solids_move_ ? moving_d_.get() : nullptr);
 }
 
 void CudaBackend::smooth_output_pressure() {

@@ -98,7 +98,8 @@ class CudaBackend final : public StepBackend {
   Scheme scheme_;
   GradientForm gradient_form_;
   GradientCorrection gradient_correction_;
-  bool shifting_;  // the shift, not the correction, is the step's last move
+  bool shifting_;     // the shift, not the correction, is the step's last move
+  bool solids_move_;  // the case has [[motion]]s: the wall pressure reads moving_d_
   cudaStream_t stream_ = nullptr;
   EngineConfig cfg_;
   bool use_graphs_ = true;
@@ -110,7 +111,8 @@ class CudaBackend final : public StepBackend {
   DeviceBuffer<Vec3> accel_d_;
   DeviceBuffer<real> min_pressure_d_;
   DeviceBuffer<double> dt_d_;
-  DeviceBuffer<double> zero_dt_d_;  // the output's density pass advances nothing
+  DeviceBuffer<double> zero_dt_d_;     // the output's density pass advances nothing
+  DeviceBuffer<RigidSteps> moving_d_;  // the moving solids' last step (set by move_solids)
   DeviceBuffer<unsigned int> reductions_d_;
   // A decomposed run's halo: ids in the device order, the slots, the packed values on
   // the device and their pinned host copies (HaloMemory::kHost).

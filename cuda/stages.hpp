@@ -33,7 +33,8 @@ void launch_min_pressure(const StageArgs& a);
 void launch_pressure_gradient(const StageArgs& a);
 void launch_particle_shift(const StageArgs& a);
 // Options: extrapolated wall pressures after the density; smoothed output pressure.
-void launch_wall_pressure(const StageArgs& a);
+// d_moving: the moving solids' step on the device (the walls' acceleration).
+void launch_wall_pressure(const StageArgs& a, const RigidSteps* d_moving);
 void launch_smoothed_pressure(const StageArgs& a);
 
 // A decomposed run's halo: the values at `slots` packed into `out` (count x width) or

@@ -8,11 +8,12 @@
 
 namespace mps::cuda {
 
-void launch_wall_pressure(const StageArgs& a) {
+void launch_wall_pressure(const StageArgs& a, const RigidSteps* d_moving) {
   if (a.scheme == Scheme::kPFlow)
-    launch_engine(WallPressureTerm<PFlowWeights>{a.p, a.k}, a.g, a.cfg, a.stream, "wall pressure");
+    launch_engine(WallPressureTerm<PFlowWeights>{{a.p, a.k}, d_moving}, a.g, a.cfg, a.stream,
+                  "wall pressure");
   else
-    launch_engine(WallPressureTerm<TextbookWeights>{a.p, a.k}, a.g, a.cfg, a.stream,
+    launch_engine(WallPressureTerm<TextbookWeights>{{a.p, a.k}, d_moving}, a.g, a.cfg, a.stream,
                   "wall pressure");
 }
 

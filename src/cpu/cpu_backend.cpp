@@ -95,6 +95,7 @@ class CpuBackend final : public StepBackend {
   void plan_next_step(double dt, real max_speed) override;
 
   void move_solids(const RigidSteps& steps) override {
+    moving_ = steps;
     const ParticleView p = view();
     for_each_particle(p.n, [&](int i) { move_with_body(p, i, steps); });
   }
@@ -229,7 +230,8 @@ class CpuBackend final : public StepBackend {
     const ParticleView p = view();
     const BucketView g = grid_.view();
     with_weights(params_.scheme, [&](auto w) {
-      run_bucket_loop(WallPressureTerm<decltype(w)>{p, k_}, g);
+      run_bucket_loop(WallPressureTerm<decltype(w)>{{p, k_}, moving_.count ? &moving_ : nullptr},
+                      g);
     });
   }
   void resize_scratch() {
@@ -257,6 +259,7 @@ class CpuBackend final : public StepBackend {
   CandidateSoa soa_;           // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes
   double density_dt_ = 0;      // the continuity model's step, in density_and_pressure's pass
+  RigidSteps moving_;          // the moving solids' last step (the wall pressure's a_w)
   long active_ = 0, sorts_ = 0;
   // The rebuild check of an engine that sorts when due: the positions at the last sort,
   // and whether the next sort is due.

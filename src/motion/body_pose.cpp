@@ -116,11 +116,14 @@ RigidSteps rigid_steps(const std::vector<MotionSpec>& motions, double t0, double
     const BodyPose a = pose_at(m, t0), b = pose_at(m, t1);
     RigidStep& s = steps.body[steps.count++];
     s.body = m.body;
-    Vec3d pivot_old{}, pivot_new{}, omega{};
+    Vec3d pivot_old{}, pivot_new{}, omega{}, accel{}, alpha{};
+    const double rate = t1 > t0 ? 1 / (t1 - t0) : 0.0;
     for (int k = 0; k < 3; ++k) {
       pivot_old[k] = m.centre[k] + a.shift[k];
       pivot_new[k] = m.centre[k] + b.shift[k];
       omega[k] = b.angular_rate * m.axis[k];
+      accel[k] = (b.velocity[k] - a.velocity[k]) * rate;
+      alpha[k] = (b.angular_rate - a.angular_rate) * m.axis[k] * rate;
     }
     s.shift = to_real({b.shift[0] - a.shift[0], b.shift[1] - a.shift[1], b.shift[2] - a.shift[2]});
     rotation_minus_identity(m.axis, b.angle - a.angle, s.turn);
@@ -128,6 +131,8 @@ RigidSteps rigid_steps(const std::vector<MotionSpec>& motions, double t0, double
     s.pivot_new = to_real(pivot_new);
     s.velocity = to_real(b.velocity);
     s.omega = to_real(omega);
+    s.acceleration = to_real(accel);
+    s.angular_acceleration = to_real(alpha);
   }
   return steps;
 }

@@ -13,13 +13,15 @@ namespace mps {
 // velocity field at t + dt. x_new = x + shift + turn (x - pivot_old), where turn is
 // R(dtheta) - I (exactly zero without rotation, so a translation adds shift alone and
 // a tank's shape stays exact up to one rounding per step); u = velocity + omega x
-// (x_new - pivot_new).
+// (x_new - pivot_new). The accelerations are the step's mean, (rate at t + dt - rate at
+// t) / dt: what the extrapolated wall pressure's inertial term reads (wall_pressure.hpp).
 struct RigidStep {
   int body = 0;
   Vec3 shift;
   real turn[9] = {};  // row major
   Vec3 pivot_old, pivot_new;
   Vec3 velocity, omega;
+  Vec3 acceleration, angular_acceleration;
 };
 
 // The moving bodies of a step, by value (a kernel argument; a case has few of them).
@@ -41,6 +43,20 @@ MPS_HD Vec3 times(const real m[9], Vec3 v) {
 // Velocity of the body's material point at x after the step.
 MPS_HD Vec3 rigid_velocity(const RigidStep& s, Vec3 x) {
   return s.velocity + cross(s.omega, x - s.pivot_new);
+}
+
+// Acceleration of the body's material point at x (at t + dt): a + alpha x r + omega x
+// (omega x r), r from the pivot.
+MPS_HD Vec3 rigid_acceleration(const RigidStep& s, Vec3 x) {
+  const Vec3 r = x - s.pivot_new;
+  return s.acceleration + cross(s.angular_acceleration, r) + cross(s.omega, cross(s.omega, r));
+}
+
+// The acceleration of body b's point at x; zero for a body that does not move.
+MPS_HD Vec3 body_acceleration(const RigidSteps& steps, int b, Vec3 x) {
+  for (int k = 0; k < steps.count; ++k)
+    if (steps.body[k].body == b) return rigid_acceleration(steps.body[k], x);
+  return {};
 }
 
 // Moves wall and dummy particle i with its body, if that body moves this step.

@@ -50,6 +50,29 @@ TEST(Motion, SinePoseAndRatesFollowTheirFormulas) {
               (pose_at(m, tr + h).shift[0] - pose_at(m, tr - h).shift[0]) / (2 * h), 1e-8);
 }
 
+// A wall point's acceleration over a step (the extrapolated wall pressure's a_w) against
+// the second difference of the point's exact path: translation, rotation and the ramp.
+TEST(Motion, StepAccelerationIsThePathsSecondDerivative) {
+  MotionSpec m = sine(0.015, 1.5, 4);
+  m.ramp = 0.5;
+  m.axis = {0, 0, 1};
+  const Vec3d x0 = {0.45, 0.3, 0};  // a point of the body at t = 0, off its pivot
+  const auto path = [&](double t) { return moved_point(m, pose_at(m, t), x0); };
+  for (const double t : {0.3, 0.71, 1.37}) {
+    const double h = 1e-3, dt = 1e-5;
+    const Vec3d a = path(t - h), b = path(t), c = path(t + h);
+    const RigidSteps steps = rigid_steps({m}, t - dt, t);
+    const Vec3 got = body_acceleration(steps, m.body, {real(b[0]), real(b[1]), real(b[2])});
+    const double want_x = (a[0] - 2 * b[0] + c[0]) / (h * h),
+                 want_y = (a[1] - 2 * b[1] + c[1]) / (h * h);
+    const double scale = std::hypot(want_x, want_y);
+    EXPECT_NEAR(got.x, want_x, 2e-3 * scale) << "t = " << t;
+    EXPECT_NEAR(got.y, want_y, 2e-3 * scale) << "t = " << t;
+  }
+  EXPECT_EQ(body_acceleration(rigid_steps({m}, 0.3, 0.30001), m.body + 1, {}).x, real(0))
+      << "another body does not move";
+}
+
 TEST(Motion, TableIsInterpolatedLinearlyRelativeToItsStart) {
   MotionSpec m;
   m.kind = MotionSpec::Kind::kTable;

@@ -98,6 +98,42 @@ TEST(WallPressure, ExtrapolationContinuesTheHydrostaticField) {
   EXPECT_GT(checked, 100);
 }
 
+// A tank that accelerates by a imposes -grad P = rho (a - g) on the fluid beside its
+// walls: the extrapolation continues the linear field P = rho (g - a) . (r - r_s) into
+// them exactly (Adami, Hu & Adams 2012, eq. 27), clipped at 0 above the surface.
+TEST(WallPressure, ExtrapolationContinuesTheFieldOfAnAcceleratingWall) {
+  Tank t("extrapolated");
+  ParticleSet& p = t.c.particles;
+  const Vec3 a = {2.5, -1.0, 0};  // [m/s^2]
+  const double rho = t.c.physics.rho, g = t.c.physics.gravity[1];
+  const auto field = [&](Vec3 r) {  // zero at the surface's height over x = 0
+    return rho * (-a.x * double(r.x) + (g - a.y) * (double(r.y) - t.surface));
+  };
+  for (std::size_t i = 0; i < p.size(); ++i)
+    p.pressure[i] = p.type[i] == kFluid ? real(field(p.position[i])) : real(0);
+  RigidSteps moving;
+  moving.count = 1;
+  moving.body[0].body = 0;  // the tank
+  moving.body[0].acceleration = a;
+  ParticleView v = t.view();
+  v.body = p.body.data();
+  all_pairs(WallPressureTerm<PFlowWeights>{{v, t.k}, &moving}, v.n);
+  const double re = t.k.re_gradient;
+  int checked = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.type[i] == kFluid) continue;
+    bool near_fluid = false;
+    for (std::size_t j = 0; j < p.size(); ++j)
+      near_fluid = near_fluid ||
+                   (p.type[j] == kFluid && norm2(p.position[j] - p.position[i]) < real(re * re));
+    if (!near_fluid) continue;
+    EXPECT_NEAR(p.pressure[i], std::max(0.0, field(p.position[i])), 1e-4 * t.rho_g * t.surface)
+        << "wall particle " << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+}
+
 // -grad P / rho + g = 0 on the lattice for the bottom fluid particle: exact with the
 // extrapolated walls (the dummies complete its neighbourhood); far from it with the
 // walls' own pressure (zero on the lattice, where n = n0) and no dummies in the gradient:

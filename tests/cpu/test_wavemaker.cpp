@@ -25,7 +25,10 @@ namespace {
 // l0 (the mean's own scatter about 0.03 /m). Measured on 2026-12-22 (native build, 2
 // threads), the default engine simd: 0.17, 0.11, 0.045, 0.042, -0.002, -0.008, 0.14, 0.24
 // /m, mean 0.093; simd-kept over the same eight starts 0.166, over twelve 0.137 (simd
-// 0.100): the same within the scatter.
+// 0.100): the same within the scatter. With the piston's acceleration in its extrapolated
+// wall pressure (wall_pressure.hpp, the same day): 0.22, 0.16, 0.15, 0.19, 0.13, 0.09,
+// 0.13, 0.11 /m, mean 0.147; over twelve starts 0.125 against 0.099 without it, one
+// standard error apart (sd 0.05 and 0.08 /m a run).
 TEST(Wavemaker, WaveKeepsItsHeightAlongTheFlume) {
   constexpr unsigned kMembers = 8;
   double sum = 0;

@@ -105,6 +105,42 @@ void compare_runs(bool rocking) {
   EXPECT_LT(worst, 1e-4);
 }
 
+// The extrapolated wall pressure of an accelerating tank (its walls' acceleration in
+// wall_pressure.hpp): started at the motion's largest acceleration (phase 90 degrees,
+// A w^2 = 1.05 m/s^2 sideways at the first mode's frequency), a few steps on both
+// backends give the same wall and dummy pressures, within float rounding of rho g h.
+TEST_F(CudaMovingWalls, AcceleratingTankExtrapolatesTheSameWallPressures) {
+  Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/sloshing2d.toml",
+                     {"physics.wall_pressure=\"extrapolated\""});
+  MotionSpec& m = c.physics.motions.at(0);
+  m.amplitude = {0.02, 0, 0};
+  m.phase = 3.14159265358979 / 2;
+  m.ramp = 0;
+  Solver cpu(c, {});
+  auto gpu = make_solver(Backend::kCuda, c, {});
+  for (int k = 0; k < 5; ++k) {
+    cpu.step();
+    gpu->step();
+  }
+  const ParticleSet& pc = cpu.host_particles();
+  const ParticleSet& pg = gpu->host_particles();
+  const std::vector<int> where = index_by_id(pg);
+  const double scale = c.physics.rho * 9.81 * 0.2;  // rho g h, h = 0.2 m
+  double worst = 0;
+  long walls = 0;
+  for (std::size_t i = 0; i < pc.size(); ++i) {
+    if (pc.type[i] == kFluid) continue;
+    worst =
+        std::max(worst, std::abs(double(pc.pressure[i] - pg.pressure[where[pc.id[i]]])) / scale);
+    walls += pc.pressure[i] > 0;
+  }
+  std::cout << "  " << walls
+            << " wall/dummy particles with a pressure, max |cpu - cuda| / (rho g h) " << worst
+            << "\n";
+  EXPECT_GT(walls, 100);
+  EXPECT_LT(worst, 1e-4);
+}
+
 TEST_F(CudaMovingWalls, SloshingTankMatchesCpu) {
   compare_runs(false);
 }
