@@ -32,7 +32,7 @@ enum class GradientCorrection {
 // Pressure of wall and dummy particles (docs/physics.md section 3).
 enum class WallPressure {
   kNumberDensity,  // from their own number density, as fluid; dummies carry 0 (default)
-  kExtrapolated,   // hydrostatic extrapolation of the fluid around them (Adami et al. 2012);
+  kExtrapolated,   // the fluid around them continued into the wall (Adami et al. 2012);
                    // dummies then carry it too and join the pressure gradient
 };
 
