@@ -263,7 +263,10 @@ void CudaBackend::density_and_pressure(double dt) {
   const double* d_dt = dt > 0 ? dt_d_.get() : zero_dt_d_.get();
   launch_number_density(a, d_dt);
   if (k_.continuity) launch_advance_compression(a, d_dt);
-  if (k_.wall_extrapolation) launch_wall_pressure(a, solids_move_ ? moving_d_.get() : nullptr);
+}
+
+void CudaBackend::wall_pressure() {
+  launch_wall_pressure(args(), solids_move_ ? moving_d_.get() : nullptr);
 }
 
 void CudaBackend::smooth_output_pressure() {

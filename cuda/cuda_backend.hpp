@@ -34,6 +34,7 @@ class CudaBackend final : public StepBackend {
   void viscosity_and_predict(double dt) override;
   void collision(double dt) override;
   void density_and_pressure(double dt) override;
+  void wall_pressure() override;
   void min_pressure() override;
   void gradient_and_correct(double dt) override;
   void shift() override;

@@ -56,10 +56,11 @@ using BackendFactory = std::unique_ptr<StepBackend> (*)(const StepContext& conte
 // after) or only the halo's values through the backend (src/mpi/halo_exchange.hpp).
 struct StepHooks {
   enum Point {
-    kStepBegin,       // before the sort: migrate and rebuild the halo, or refresh it
-    kAfterPredict,    // halo positions and velocities before collision / density
-    kAfterCollision,  // halo positions and velocities before density (physics.collision)
-    kAfterDensity,    // halo pressures (and number densities) before the gradient
+    kStepBegin,          // before the sort: migrate and rebuild the halo, or refresh it
+    kAfterPredict,       // halo positions and velocities before collision / density
+    kAfterCollision,     // halo positions and velocities before density (physics.collision)
+    kAfterDensity,       // halo pressures (and number densities) before the gradient
+    kAfterWallPressure,  // halo walls' extrapolated pressures before the gradient
   };
   virtual ~StepHooks() = default;
   virtual void at(Point point, Solver& solver) = 0;
@@ -82,6 +83,7 @@ enum Stage {
   kViscosity,
   kCollision,
   kDensity,
+  kWallPressure,  // physics.wall_pressure = "extrapolated" only
   kMinPressure,
   kGradient,
   kShift,

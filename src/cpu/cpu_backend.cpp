@@ -117,7 +117,14 @@ class CpuBackend final : public StepBackend {
       const ParticleView p = view();
       for_each_particle(p.n, [&](int i) { advance_compression(p, i, real(dt), k_); });
     }
-    if (k_.wall_extrapolation) extrapolate_wall_pressure();
+  }
+  void wall_pressure() override {
+    const ParticleView p = view();
+    const BucketView g = grid_.view();
+    with_weights(params_.scheme, [&](auto w) {
+      run_bucket_loop(WallPressureTerm<decltype(w)>{{p, k_}, moving_.count ? &moving_ : nullptr},
+                      g);
+    });
   }
   void smooth_output_pressure() override {
     const ParticleView p = view();
@@ -225,15 +232,6 @@ class CpuBackend final : public StepBackend {
   }
 
  private:
-  // After the density pass: wall and dummy pressures from the fluid's (wall_pressure.hpp).
-  void extrapolate_wall_pressure() {
-    const ParticleView p = view();
-    const BucketView g = grid_.view();
-    with_weights(params_.scheme, [&](auto w) {
-      run_bucket_loop(WallPressureTerm<decltype(w)>{{p, k_}, moving_.count ? &moving_ : nullptr},
-                      g);
-    });
-  }
   void resize_scratch() {
     accel_.assign(particles_.size(), Vec3{});
     min_pressure_.assign(particles_.size(), real(0));

@@ -150,6 +150,7 @@ void HaloExchange::at(Point point, Solver& solver) {
       refresh(solver, HaloFields::kMotion);
       return;
     case kAfterDensity:
+    case kAfterWallPressure:
       refresh(solver, HaloFields::kPressure);
       return;
   }

@@ -113,12 +113,6 @@ std::shared_ptr<const FileShare> MpiWorld::file_share() {
 std::unique_ptr<Partition> MpiWorld::partition(const PhysicsParams& physics, const RunParams& run,
                                                const ParticleSet& all) {
   if (size_ == 1) return World::partition(physics, run, all);
-  // The extrapolated wall pressure reads fluid pressures beyond a halo wall particle's
-  // reach; it would need its own exchange after the density stage.
-  if (physics.wall_pressure != WallPressure::kNumberDensity)
-    throw std::runtime_error(std::string("physics.wall_pressure = \"") +
-                             to_string(physics.wall_pressure) +
-                             "\" runs on one rank only (not implemented over several ranks yet)");
   if (physics.output_pressure != OutputPressure::kRaw)
     throw std::runtime_error(std::string("output.pressure = \"") +
                              to_string(physics.output_pressure) +

@@ -25,15 +25,28 @@ struct WallPressureTerm : PressureTermBase {
     Vec3 r;
     Vec3 load;  // g - a_w: the body force per unit mass continued into the wall
   };
-  MPS_HD bool applies(int i) const { return p.type[i] == kWall || p.type[i] == kDummy; }
+  struct Other {
+    Vec3 r;
+    real pressure;
+    bool fluid;  // fluid, or a fluid particle's copy in this rank's halo (typed wall)
+  };
+  // Not a fluid particle's copy: its owner's rank extrapolates nothing for it, and the
+  // halo refresh brings its pressure.
+  MPS_HD bool applies(int i) const {
+    return p.type[i] == kDummy || (p.type[i] == kWall && p.body[i] != kFluidCopy);
+  }
   MPS_HD Self self(int i) const {
     const Vec3 r = p.pos[i];
     return {r, moving ? k.gravity - body_acceleration(*moving, p.body[i], r) : k.gravity};
   }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, p.pressure[j], is_fluid(q.type) || p.body[j] == kFluidCopy};
+  }
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     const Vec3 d = s.r - o.r;  // from the fluid particle to the wall
     const real r2 = norm2(d);
-    if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !is_fluid(o.type)) return;
+    if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !o.fluid) return;
     const real w = W::density(root(r2), k.re_gradient);
     acc.weight += w;
     acc.weighted += w * (o.pressure + k.rho * dot(s.load, d));

@@ -17,8 +17,9 @@
 namespace mps {
 
 const char* stage_name(int stage) {
-  static const char* names[kNumStages] = {"sort",         "viscosity", "collision", "density",
-                                          "min_pressure", "gradient",  "shift",     "max_speed"};
+  static const char* names[kNumStages] = {"sort",     "viscosity",     "collision",
+                                          "density",  "wall_pressure", "min_pressure",
+                                          "gradient", "shift",         "max_speed"};
   return stage >= 0 && stage < kNumStages ? names[stage] : "?";
 }
 
@@ -95,6 +96,12 @@ void Solver::run_stages() {
   }
   timed(kDensity, [&] { backend_->density_and_pressure(dt_); });
   hook(StepHooks::kAfterDensity);
+  // The walls read the fluid's pressures, the peers' halo fluid's too (refreshed above);
+  // the peers' gradients then read these walls' (refreshed after).
+  if (params_.wall_pressure == WallPressure::kExtrapolated) {
+    timed(kWallPressure, [&] { backend_->wall_pressure(); });
+    hook(StepHooks::kAfterWallPressure);
+  }
   if (params_.gradient_form == GradientForm::kMinimum)
     timed(kMinPressure, [&] { backend_->min_pressure(); });
   timed(kGradient, [&] { backend_->gradient_and_correct(dt_); });
@@ -104,6 +111,7 @@ void Solver::run_stages() {
 void Solver::update_output_fields() {
   backend_->sort_by_bucket();
   backend_->density_and_pressure(0);
+  if (params_.wall_pressure == WallPressure::kExtrapolated) backend_->wall_pressure();
   if (params_.output_pressure == OutputPressure::kSmoothed) backend_->smooth_output_pressure();
 }
 

@@ -52,6 +52,9 @@ class StepBackend {
   // dt: the step's, by which the continuity density model advances the compression (0:
   // the pressures of the current state, for output).
   virtual void density_and_pressure(double dt) = 0;
+  // After the density (physics.wall_pressure = "extrapolated"): wall and dummy pressures
+  // from the fluid's (physics/wall_pressure.hpp).
+  virtual void wall_pressure() = 0;
   virtual void min_pressure() = 0;
   virtual void gradient_and_correct(double dt) = 0;
   // Particle shifting after the corrector (physics.shifting; docs/physics.md section 10).

@@ -58,6 +58,7 @@ struct Tank {
     v.number_density = p.number_density.data();
     v.min_pressure = min_pressure.data();
     v.type = p.type.data();
+    v.body = p.body.data();
     v.n = int(p.size());
     return v;
   }
@@ -115,8 +116,7 @@ TEST(WallPressure, ExtrapolationContinuesTheFieldOfAnAcceleratingWall) {
   moving.count = 1;
   moving.body[0].body = 0;  // the tank
   moving.body[0].acceleration = a;
-  ParticleView v = t.view();
-  v.body = p.body.data();
+  const ParticleView v = t.view();
   all_pairs(WallPressureTerm<PFlowWeights>{{v, t.k}, &moving}, v.n);
   const double re = t.k.re_gradient;
   int checked = 0;

@@ -40,6 +40,7 @@ class KeptHaloBackend final : public StepBackend {
   void viscosity_and_predict(double dt) override { b_->viscosity_and_predict(dt); }
   void collision(double dt) override { b_->collision(dt); }
   void density_and_pressure(double dt) override { b_->density_and_pressure(dt); }
+  void wall_pressure() override { b_->wall_pressure(); }
   void min_pressure() override { b_->min_pressure(); }
   void gradient_and_correct(double dt) override { b_->gradient_and_correct(dt); }
   void shift() override { b_->shift(); }
@@ -137,6 +138,16 @@ TEST(KeptHalo, RanksMatchOneRankWithTheHaloRebuiltEveryEighthStep) {
 TEST(KeptHalo, ContinuityDensityRanksMatchOneRank) {
   expect_kept_halo_matches_one_rank(
       kept_halo_case({"physics.density_model=\"continuity\"", "physics.pressure_gradient=\"sum\""}),
+      1e-4);
+}
+
+// The extrapolated wall pressure (the P1 case's walls) over several ranks: a wall particle
+// beside a cut reads the peer's fluid (refreshed after the density) and the peer's
+// gradient reads its pressure (refreshed after the walls', StepHooks::kAfterWallPressure).
+TEST(KeptHalo, ExtrapolatedWallPressureRanksMatchOneRank) {
+  expect_kept_halo_matches_one_rank(
+      kept_halo_case({"physics.density_model=\"continuity\"", "physics.pressure_gradient=\"sum\"",
+                      "physics.wall_pressure=\"extrapolated\""}),
       1e-4);
 }
 

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "mpi_support.hpp"
 #include "physics/pair_terms.hpp"
@@ -16,10 +18,11 @@ struct Scenario {
   long steps;
   double tolerance_l0;  // largest position difference allowed, in units of l0
   DecompositionKind kind = DecompositionKind::kSlabs;
+  std::vector<std::string> sets = {};  // --set overrides of the case
 };
 
 void expect_equivalent(const Scenario& sc) {
-  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + sc.file);
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + sc.file, sc.sets);
   const ParticleSet want = world_rank() == 0 ? run_single(c, sc.steps) : ParticleSet{};
   const Decomposition d = decompose(sc.kind, c, world_size());
   const ParticleSet got = run_decomposed(c, d, sc.steps, 50);
@@ -58,6 +61,18 @@ TEST(RankEquivalence, Sloshing2dMovingTank) {
 
 TEST(RankEquivalence, Sloshing2dMovingTankBisection) {
   expect_equivalent({"sloshing2d.toml", 800, 1e-2, DecompositionKind::kBisection});
+}
+
+// The extrapolated wall pressure on the shaken tank: a wall beside a cut reads the peer's
+// fluid, the peer's gradient reads that wall's pressure (StepHooks::kAfterWallPressure),
+// and the walls' acceleration enters both ranks' extrapolation alike. Slabs: 5e-5 l0,
+// where leaving out the second refresh puts particles 1.4e-4 l0 off in 800 steps and
+// rounding alone left 0 at 2, 3 and 4 ranks (this VM, 2026-12-22); bisection (3e-5 l0
+// of rounding at 3 ranks, 2.5e-4 without the refresh) within the moving tank's 1e-2.
+TEST(RankEquivalence, Sloshing2dExtrapolatedWallPressure) {
+  const std::vector<std::string> extrapolated{"physics.wall_pressure=\"extrapolated\""};
+  expect_equivalent({"sloshing2d.toml", 800, 5e-5, DecompositionKind::kSlabs, extrapolated});
+  expect_equivalent({"sloshing2d.toml", 800, 1e-2, DecompositionKind::kBisection, extrapolated});
 }
 
 }  // namespace
