@@ -357,15 +357,21 @@ bool read_hydrostatic_start(const CaseReader& r) {
 // [particles] jitter (a fraction of l0, below half of it so that no two particles can
 // meet) and jitter_seed: the generated fluid moved off its lattice (fluid_jitter.hpp).
 // Returns the amplitude (0: none) and sets seed.
-double read_jitter(const CaseReader& r, unsigned& seed) {
+struct Jitter {
+  double amplitude = 0;  // [l0]; 0: the lattice as generated
+  unsigned seed = 1;
+};
+
+Jitter read_jitter(const CaseReader& r) {
   const Key key{"particles", "jitter"}, seed_key{"particles", "jitter_seed"};
   const double amplitude = r.number(key, Range{0, true, 0.5, false}, 0.0);
-  seed = static_cast<unsigned>(r.integer(seed_key, Range{0, true, 4294967295.0, true}, 1));
+  const auto seed =
+      static_cast<unsigned>(r.integer(seed_key, Range{0, true, 4294967295.0, true}, 1));
   if (r.find(seed_key) != nullptr && r.find(key) == nullptr)
     r.fail(seed_key, *r.find(seed_key), "a seed without [particles] jitter moves nothing");
   if (amplitude > 0 && r.find({"particles", "file"}) != nullptr)
     r.fail(key, *r.find(key), "jitter moves generated fluid; particles from a file start as given");
-  return amplitude;
+  return {amplitude, seed};
 }
 
 void read_parallel(const CaseReader& r, RunParams& run) {
@@ -1411,8 +1417,7 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   read_parallel(r, c.run);
   c.run.probes = read_probes(doc, c.physics);
   const bool hydrostatic_start = read_hydrostatic_start(r);
-  unsigned jitter_seed = 1;
-  const double jitter = read_jitter(r, jitter_seed);
+  const Jitter jitter = read_jitter(r);
 
   if (r.find({"particles", "file"}) != nullptr) {
     read_particles_from_file(doc, r, max_particles, particles, c);
@@ -1429,8 +1434,8 @@ Case parse_case_limited(const std::string& text, const std::string& path,
     }
   }
   // After the compression, which finds its columns on the lattice.
-  if (jitter > 0 && particles == Particles::kGenerate)
-    jitter_fluid(c.particles, c.physics.l0, c.physics.dim, jitter, jitter_seed);
+  if (jitter.amplitude > 0 && particles == Particles::kGenerate)
+    jitter_fluid(c.particles, c.physics.l0, c.physics.dim, jitter.amplitude, jitter.seed);
   const double l0 = c.physics.l0;
   if (geometry.tank && doc.sections.count("fluid") > 0) {
     const TankLattice& tank = *geometry.tank;

@@ -48,6 +48,14 @@ struct Tank {
       p.pressure[i] = p.type[i] == kFluid ? real(hydrostatic(p.position[i])) : real(0);
   }
   double hydrostatic(Vec3 r) const { return rho_g * (surface - double(r.y)); }
+  // Whether a fluid particle is within the extrapolation's radius of particle i.
+  bool fluid_within_reach(std::size_t i) const {
+    const ParticleSet& p = c.particles;
+    const real re2 = real(k.re_gradient * k.re_gradient);
+    for (std::size_t j = 0; j < p.size(); ++j)
+      if (p.type[j] == kFluid && norm2(p.position[j] - p.position[i]) < re2) return true;
+    return false;
+  }
   ParticleView view() {
     ParticleSet& p = c.particles;
     ParticleView v;
@@ -82,14 +90,10 @@ TEST(WallPressure, ExtrapolationContinuesTheHydrostaticField) {
   const ParticleView v = t.view();
   all_pairs(WallPressureTerm<PFlowWeights>{v, t.k}, v.n);
   const ParticleSet& p = t.c.particles;
-  const double re = t.k.re_gradient;
   int checked = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.type[i] == kFluid) continue;
-    bool near_fluid = false;
-    for (std::size_t j = 0; j < p.size(); ++j)
-      near_fluid = near_fluid ||
-                   (p.type[j] == kFluid && norm2(p.position[j] - p.position[i]) < real(re * re));
+    const bool near_fluid = t.fluid_within_reach(i);
     // a linear field is continued exactly, whatever the weights; clipped at 0 above the
     // surface (physics.clip_negative_pressure); no fluid in reach: 0
     const double expected = near_fluid ? std::max(0.0, t.hydrostatic(p.position[i])) : 0.0;
@@ -118,14 +122,10 @@ TEST(WallPressure, ExtrapolationContinuesTheFieldOfAnAcceleratingWall) {
   moving.body[0].acceleration = a;
   const ParticleView v = t.view();
   all_pairs(WallPressureTerm<PFlowWeights>{{v, t.k}, &moving}, v.n);
-  const double re = t.k.re_gradient;
   int checked = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.type[i] == kFluid) continue;
-    bool near_fluid = false;
-    for (std::size_t j = 0; j < p.size(); ++j)
-      near_fluid = near_fluid ||
-                   (p.type[j] == kFluid && norm2(p.position[j] - p.position[i]) < real(re * re));
+    const bool near_fluid = t.fluid_within_reach(i);
     if (!near_fluid) continue;
     EXPECT_NEAR(p.pressure[i], std::max(0.0, field(p.position[i])), 1e-4 * t.rho_g * t.surface)
         << "wall particle " << i;
