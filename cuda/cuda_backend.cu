@@ -71,6 +71,7 @@ std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, std::size_t 
 EngineConfig engine_config(const SolverOptions& o) {
   const EngineEntry& e = find_engine(Backend::kCuda, o.engine);
   EngineConfig cfg;
+  cfg.name = e.name;
   cfg.engine = e.engine;
   cfg.block_size = o.block_size > 0 ? o.block_size : e.default_block;
   cfg.list_batch = e.list_batch;
@@ -136,14 +137,8 @@ CudaBackend::~CudaBackend() {
 }
 
 std::string CudaBackend::name() const {
-  const char* engine = "?";
-  for (const EngineEntry& e : kEngines)
-    if (e.backend == Backend::kCuda && e.engine == cfg_.engine) {
-      engine = e.name;
-      break;
-    }
   std::ostringstream s;
-  s << "cuda (" << cuda_device_description() << "; engine " << engine << ", block "
+  s << "cuda (" << cuda_device_description() << "; engine " << cfg_.name << ", block "
     << cfg_.block_size << ")";
   return s.str();
 }

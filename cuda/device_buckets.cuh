@@ -50,6 +50,7 @@ struct DeviceBuckets {
 };
 
 struct EngineConfig {
+  const char* name = "";  // the engine table's entry, for run.log
   Engine engine = Engine::kWarp;
   int block_size = 128;
   int list_batch = 4;        // list engine: entries loaded at a time (1, 4 or 8)

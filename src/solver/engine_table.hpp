@@ -41,15 +41,18 @@ struct EngineEntry {
   // The bucket skin the engine runs best with where the case sets none (0: the case's
   // default). The list engine keeps its lists until a pair could have closed the skin:
   // over the full 1 s dam break on an H100, 0.3 took 5.64 s against 7.32 s at 0.1
-  // (3,742 rebuilds against 14,321; sweep 0.1-0.6 in profiling/RESULTS.md).
+  // (3,742 rebuilds against 14,321; sweep 0.1-0.6 in profiling/RESULTS.md). With four
+  // lanes a list, 0.2 took 5.07 s against 5.09 (0.25), 5.13-5.16 (0.3) and 5.57 (0.35).
   double bucket_skin;
   const char* summary;
   ListBuilder list_builder = kDefaultListBuilder;  // list engine: how its lists are built
   // List engine: the minimum form's least pressure found by a first walk of the gradient
-  // pass instead of in a pass of its own (engine list-fusedmin until measured on a GPU).
+  // pass instead of in a pass of its own.
   bool least_pressure_first = false;
   // List engine: lanes that share a particle's list (1, 2 or 4), each walking every
-  // lanes-th entry, their sums combined by warp shuffles (list-lanesN until measured).
+  // lanes-th entry, their sums combined by warp shuffles. The default, list-lanes4-fusedmin,
+  // has both: over the full 1 s dam break on an H100 it took 5.14 s against list's 6.08 s
+  // (profiling/RESULTS.md, thirteenth session).
   int list_lanes = 1;
   // CPU: sorts by bucket only when a pair could have closed the bucket skin since the last
   // sort (the list engine's rule), not every step. Its sums then depend on where the last
@@ -59,7 +62,7 @@ struct EngineEntry {
 };
 
 inline constexpr EngineEntry kEngines[] = {
-    {"list", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.3,
+    {"list", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "Verlet list, 4 entries loaded at a time, 16-bit offsets"},
     {"tile", Backend::kCuda, Engine::kTile, 128, 0, false, false, 0.2,
      "block per run of buckets along x, 9 neighbour rows staged in shared memory"},
@@ -91,7 +94,7 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "Verlet list as list, each particle's entries shared by 4 lanes", kDefaultListBuilder, false,
      4},
-    {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
+    {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.2,
      "list-lanes4, the least pressure found by the gradient pass's first walk", kDefaultListBuilder,
      true, 4},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,

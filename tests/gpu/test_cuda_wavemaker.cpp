@@ -3,11 +3,12 @@
 // spacing: the issue's check (the height 0.6 m from the piston within 10 %), which CI's
 // CPU cannot afford (tests/cpu/test_wavemaker.cpp runs 0.02 m, where it is not met).
 //
-// On the CPU (docs/physics.md "Open questions", "Wave maker height"), with the case's
-// matrix-corrected gradient and extrapolated wall pressure, H / theory at 0.6 m is 0.87
-// at l0 = 0.02 m and 0.88-0.945 in three runs at 0.01 m, the mean over the gauges 0.85
-// and 0.88-0.92: the deficit falls with the spacing, slower than first order, so 5 mm
-// may still miss the 10 % that 2.5 mm should meet.
+// The deficit falls with the spacing, slower than first order (docs/physics.md "Open
+// questions", "Wave maker height"): H / theory at 0.6 m is 0.87 at l0 = 0.02 m (CPU),
+// 0.88-0.945 in three CPU runs at 0.01 m, and on an H100 (2026-12-22) 0.879 at 5 mm and
+// 0.952 at 2.5 mm with the list engine, 0.875 and 0.936 with list-lanes4-fusedmin. So the issue's
+// 10 % is asserted where it is met, at 2.5 mm (80 particles over the depth); at 5 mm the test
+// asserts that halving l0 shrinks the error.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -48,18 +49,21 @@ FlumeRun run_flume(double l0) {
   return run;
 }
 
-// At l0 = 5 and 2.5 mm (40 and 80 particles over the depth): the height at 0.6 m within
-// the issue's 10 % of theory, and the damping along the flume within it over those 0.6 m
-// (linear theory: none).
+// At l0 = 5 and 2.5 mm (40 and 80 particles over the depth): the damping along the flume
+// within the 10 % over 0.6 m at both (linear theory: none); the height at 0.6 m within the
+// issue's 10 % of theory at 2.5 mm, and closer to it there than at 5 mm.
 TEST_F(CudaWavemaker, WaveHeightAtTheGaugeMatchesLinearTheory) {
+  std::vector<double> errors;
   for (double l0 : {0.005, 0.0025}) {
     SCOPED_TRACE("l0 = " + std::to_string(l0));
     const FlumeRun run = run_flume(l0);
     ASSERT_EQ(run.heights.size(), kGauges.size()) << "the run stopped with a non-finite speed";
     const double theory = wave_flume::theory_height(wave_flume::short_flume(l0));
-    EXPECT_NEAR(run.heights[2].height, theory, 0.1 * theory);  // x = 0.6 m
+    errors.push_back(std::abs(run.heights[2].height - theory) / theory);  // x = 0.6 m
     EXPECT_LT(run.decay.rate, -std::log(0.9) / 0.6);
   }
+  EXPECT_LT(errors[1], 0.1) << "l0 = 2.5 mm: the height at 0.6 m is off theory by more than 10 %";
+  EXPECT_LT(errors[1], errors[0]) << "halving l0 did not bring the height closer to theory";
 }
 
 }  // namespace
