@@ -92,7 +92,8 @@ __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
 // come at different k on different threads, so storing them in place scatters one short
 // store per entry over n-strided rows; written out by k, a warp's stores are one
 // contiguous run. Needs blockDim x capacity entries of shared memory (kStagingLimit);
-// built without it otherwise. Engine list-staged until measured on a GPU.
+// built without it otherwise. Engine list-staged: no faster than in place on an H100
+// (6.18 s against 6.18 s over the full dam break, profiling/RESULTS.md).
 template <class Entry>
 __global__ void build_list_by_threads_staged_kernel(const Vec4* pos4, DeviceBuckets g,
                                                     ListAppend<Entry> append, int* count,
