@@ -92,25 +92,23 @@ endif()
 
 set(MPS_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
-# MPS_COMMIT in the environment names the commit where the tree's .git does not (copies
-# of a working tree on benchmark machines).
-if(DEFINED ENV{MPS_COMMIT})
-  set(MPS_GIT_COMMIT $ENV{MPS_COMMIT})
-else()
-  execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                  OUTPUT_VARIABLE MPS_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-endif()
-if(NOT MPS_GIT_COMMIT)
-  set(MPS_GIT_COMMIT unknown)
-endif()
-
 # --- core library: physics, case files, CPU path, I/O -------------------------------
 file(GLOB MPS_CORE_SOURCES CONFIGURE_DEPENDS
      src/physics/*.cpp src/neighbour/*.cpp src/case/*.cpp src/geometry/*.cpp src/cpu/*.cpp src/io/*.cpp src/solver/*.cpp
      src/motion/*.cpp)
-# The version and commit in one generated source, so that a new commit recompiles it alone.
-configure_file(src/build_info.cpp.in ${CMAKE_BINARY_DIR}/generated/build_info.cpp @ONLY)
-add_library(mps_core STATIC ${MPS_CORE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
+# The version and commit in one generated source, so that a new commit recompiles it alone;
+# written at every build (tools/build_info.cmake), so a binary names the commit it was
+# built from, "+dirty" with uncommitted changes.
+set(MPS_BUILD_INFO ${CMAKE_BINARY_DIR}/generated/build_info.cpp)
+set(MPS_BUILD_INFO_ARGS -DIN=${CMAKE_SOURCE_DIR}/src/build_info.cpp.in -DOUT=${MPS_BUILD_INFO}
+    -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DPROJECT_VERSION=${PROJECT_VERSION})
+execute_process(COMMAND ${CMAKE_COMMAND} ${MPS_BUILD_INFO_ARGS} -P
+                        ${CMAKE_SOURCE_DIR}/tools/build_info.cmake)
+add_custom_target(mps_build_info
+  COMMAND ${CMAKE_COMMAND} ${MPS_BUILD_INFO_ARGS} -P ${CMAKE_SOURCE_DIR}/tools/build_info.cmake
+  BYPRODUCTS ${MPS_BUILD_INFO} COMMENT "build_info.cpp: the commit of this build" VERBATIM)
+add_library(mps_core STATIC ${MPS_CORE_SOURCES} ${MPS_BUILD_INFO})
+add_dependencies(mps_core mps_build_info)
 target_include_directories(mps_core PUBLIC include PRIVATE src)
 target_include_directories(mps_core SYSTEM PRIVATE ${MPS_TOMLPLUSPLUS_INCLUDE})
 # -fno-math-errno lets sqrt vectorise in the SIMD density loop.

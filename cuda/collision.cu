@@ -6,7 +6,9 @@
 namespace mps::cuda {
 
 void launch_collision(const StageArgs& a) {
-  launch_engine(CollisionTerm{a.p, a.k}, a.g, a.cfg, a.stream, "collision");
+  DeviceBuckets g = a.g;
+  if (g.collision_list.count != nullptr) g.list = g.collision_list;
+  launch_engine(CollisionTerm{a.p, a.k}, g, a.cfg, a.stream, "collision");
 }
 
 void launch_apply_collision(const StageArgs& a, const double* d_dt) {

@@ -79,6 +79,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.list_builder = e.list_builder;
   cfg.least_pressure_first = e.least_pressure_first;
   cfg.list_lanes = e.list_lanes;
+  cfg.collision_list = e.collision_list;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
   if ((cfg.engine == Engine::kWarp || cfg.list_lanes > 1) && cfg.block_size % 32 != 0)
@@ -96,6 +97,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
       gradient_correction_(context.params.gradient_correction),
       shifting_(context.params.shifting != Shifting::kNone),
       solids_move_(!context.params.motions.empty()),
+      collision_(context.params.collision),
       cfg_(engine_config(options)),
       use_graphs_(options.cuda_graphs),
       host_(std::move(particles)),
@@ -125,6 +127,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
   timer_.enable(options.profile_stages);
   search_.list().set_lists_dummies(needs_neighbours(kDummy, k_));
+  set_engine(cfg_);  // the engine's lists
   upload_state();
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
 }
@@ -152,6 +155,8 @@ void CudaBackend::set_options(const SolverOptions& options) {
 void CudaBackend::set_engine(const EngineConfig& cfg) {
   cfg_ = cfg;
   search_.engine_changed(cfg_);
+  const bool short_list = cfg_.engine == Engine::kList && cfg_.collision_list && collision_;
+  search_.set_collision_distance(short_list ? k_.collision_distance : real(0));
 }
 
 // The host state into the current device arrays; the search sorts before the next step.
@@ -305,15 +310,17 @@ void CudaBackend::plan_next_step(double dt, real max_speed) {
 void CudaBackend::run_stages(const std::function<void()>& stages, double dt, bool replayable) {
   if (!use_graphs_ || !replayable) return stages();
   ensure_list();  // builds synchronise, which a capture may not
-  const StageGraph::Key key{arrays_[current_].position.get(),
-                            search_.list().entries(),
-                            n(),
-                            cfg_.block_size,
-                            cfg_.list_batch,
-                            launch_variant(cfg_),
-                            timer_.enabled(),
-                            search_.layout()};
+  StageGraph::Key key{arrays_[current_].position.get(),
+                      search_.list().entries(),
+                      n(),
+                      cfg_.block_size,
+                      cfg_.list_batch,
+                      launch_variant(cfg_),
+                      timer_.enabled(),
+                      search_.layout()};
   *h_dt_ = dt;  // the graph's first node copies it to the device
+  key.near_list = search_.list().near_entries();
+  key.near_capacity = search_.list().near_capacity();
   graphs_[current_].launch(key, stream_, timer_, stages);
 }
 

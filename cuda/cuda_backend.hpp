@@ -101,6 +101,7 @@ class CudaBackend final : public StepBackend {
   GradientCorrection gradient_correction_;
   bool shifting_;     // the shift, not the correction, is the step's last move
   bool solids_move_;  // the case has [[motion]]s: the wall pressure reads moving_d_
+  bool collision_;    // the step has the collision stage (physics.collision)
   cudaStream_t stream_ = nullptr;
   EngineConfig cfg_;
   bool use_graphs_ = true;

@@ -47,6 +47,9 @@ struct DeviceBuckets {
   int nx = 1, ny = 1, nz = 1;  // the grid, x fastest
   DeviceTiles tiles;
   DeviceList list;
+  // The collision's own list (EngineEntry::collision_list); count is nullptr where there
+  // is none, and the collision walks `list`.
+  DeviceList collision_list;
 };
 
 struct EngineConfig {
@@ -58,12 +61,14 @@ struct EngineConfig {
   ListBuilder list_builder = kDefaultListBuilder;
   bool least_pressure_first = false;  // see EngineEntry
   int list_lanes = 1;                 // see EngineEntry
+  bool collision_list = false;        // see EngineEntry
 };
 
 // Everything of the configuration that chooses a pass's kernels, in one number (a
 // captured step replays only while it is the same).
 inline int launch_variant(const EngineConfig& cfg) {
-  return int(cfg.engine) + 16 * (cfg.list_lanes + 16 * int(cfg.least_pressure_first));
+  return int(cfg.engine) +
+         16 * (cfg.list_lanes + 16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list)));
 }
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:

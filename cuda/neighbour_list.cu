@@ -1,5 +1,7 @@
 #include "neighbour_list.hpp"
 
+#include <stdexcept>
+
 #include "bucket_rows.cuh"
 #include "physics/pair_terms.hpp"
 
@@ -10,6 +12,9 @@ constexpr int kBlock = 128;
 // Shared memory a block may take without opting in (the staged builder's limit): 128
 // threads x 128 16-bit entries = 32 KiB fits, the 32-bit form at that capacity does not.
 constexpr std::size_t kStagingLimit = 48 * 1024;
+// The build's statistics: the largest count, whether a compact offset overflowed, the
+// short list's largest count.
+constexpr int kStats = 3;
 
 __device__ __forceinline__ void store(int* entry, int, int j, int*) {
   *entry = j;
@@ -31,6 +36,11 @@ struct ListAppend {
   real radius2;
   int* too_far;
   bool dummies;  // whether dummy particles get lists (needs_neighbours)
+  // The short list within near_radius2 (NeighbourList::set_near_radius), in place with the
+  // same pitch; entries nullptr: none.
+  Entry* near_entries = nullptr;
+  int near_capacity = 0;
+  real near_radius2 = 0;
   // Whether the particle at self (its type in w) gets a list.
   __device__ __forceinline__ bool lists(const Vec4& self) const {
     const auto type = static_cast<std::int8_t>(self.w);
@@ -40,6 +50,19 @@ struct ListAppend {
   __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
                                              int& found) const {
     to(entries + i, pitch, i, self, j, o, found);
+  }
+  // Into i's list and its short list in place (near_found counts the short list's).
+  __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
+                                             int& found, int& near_found) const {
+    const real dx = o.x - self.x, dy = o.y - self.y, dz = o.z - self.z;
+    const real r2 = dx * dx + dy * dy + dz * dz;
+    if (j == i || r2 >= radius2) return;
+    if (found < capacity) store(entries + i + std::size_t(found) * pitch, i, j, too_far);
+    ++found;
+    if (r2 >= near_radius2) return;
+    if (near_found < near_capacity)
+      store(near_entries + i + std::size_t(near_found) * pitch, i, j, too_far);
+    ++near_found;
   }
   // Into a list whose k-th entry is first[k stride] (a block's staging in shared memory).
   __device__ __forceinline__ void to(Entry* first, int stride, int i, const Vec4& self, int j,
@@ -77,14 +100,25 @@ __device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBucke
   return found;
 }
 
-template <class Entry>
+// kNear: with the short list (near_count, stats[2] its largest count).
+template <class Entry, bool kNear>
 __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
-                                             ListAppend<Entry> append, int* count, int* stats) {
+                                             ListAppend<Entry> append, int* count, int* near_count,
+                                             int* stats) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
-  const int found = walk_particle(
-      pos4, g, append, i, count,
-      [&](const Vec4& self, int j, const Vec4& o, int& hits) { append(i, self, j, o, hits); });
+  int near_found = 0;
+  const int found = walk_particle(pos4, g, append, i, count,
+                                  [&](const Vec4& self, int j, const Vec4& o, int& hits) {
+                                    if constexpr (kNear)
+                                      append(i, self, j, o, hits, near_found);
+                                    else
+                                      append(i, self, j, o, hits);
+                                  });
   record_most(found, stats);
+  if constexpr (kNear) {
+    if (i < g.num_particles) near_count[i] = near_found;
+    record_most(near_found, stats + 2);
+  }
 }
 
 // The thread builder with each block's lists staged in shared memory (entry k of thread
@@ -143,9 +177,15 @@ __global__ void build_list_by_tiles_kernel(const Vec4* pos4, DeviceBuckets g,
 
 template <class Entry>
 void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& g,
-                    ListAppend<Entry> append, int* count, int* stats, cudaStream_t stream) {
+                    ListAppend<Entry> append, int* count, int* near_count, int* stats,
+                    cudaStream_t stream) {
   const int n = g.num_particles;
-  if (builder == ListBuilder::kTiles) {
+  if (append.near_entries != nullptr) {  // the short list: the threads builder's walk only
+    if (builder != ListBuilder::kThreads)
+      throw std::logic_error("neighbour list: a short list needs the threads builder");
+    build_list_by_threads_kernel<Entry, true><<<(n + kBlock - 1) / kBlock, kBlock, 0, stream>>>(
+        pos4, g, append, count, near_count, stats);
+  } else if (builder == ListBuilder::kTiles) {
     MPS_CUDA_CHECK(cudaMemsetAsync(count, 0, std::size_t(n) * sizeof(int), stream));
     build_list_by_tiles_kernel<<<g.tiles.max_count, kBlock, tile_staging_bytes<Vec4>(), stream>>>(
         pos4, g, append, count, stats);
@@ -154,8 +194,8 @@ void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& 
     build_list_by_threads_staged_kernel<<<(n + kBlock - 1) / kBlock, kBlock, staging, stream>>>(
         pos4, g, append, count, stats);
   } else {  // lists too long to stage in the default 48 KiB: stored in place
-    build_list_by_threads_kernel<<<(n + kBlock - 1) / kBlock, kBlock, 0, stream>>>(pos4, g, append,
-                                                                                   count, stats);
+    build_list_by_threads_kernel<Entry, false>
+        <<<(n + kBlock - 1) / kBlock, kBlock, 0, stream>>>(pos4, g, append, count, nullptr, stats);
   }
   MPS_CUDA_LAUNCHED("neighbour list");
 }
@@ -163,8 +203,8 @@ void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& 
 }  // namespace
 
 NeighbourList::NeighbourList() {
-  MPS_CUDA_CHECK(cudaMallocHost(&h_stats_, 2 * sizeof(int)));
-  stats_.resize(2);
+  MPS_CUDA_CHECK(cudaMallocHost(&h_stats_, kStats * sizeof(int)));
+  stats_.resize(kStats);
 }
 
 NeighbourList::~NeighbourList() {
@@ -176,6 +216,12 @@ DeviceList NeighbourList::view() const {
           pitch_};
 }
 
+DeviceList NeighbourList::near_view() const {
+  if (near_radius_ <= 0) return {};
+  return {near_count_.get(), compact_ ? nullptr : near_index_.get(),
+          compact_ ? near_offset_.get() : nullptr, pitch_};
+}
+
 void NeighbourList::prepare(int n, bool compact) {
   pitch_ = n;
   if (compact != asked_compact_) compact_ = compact;  // a new request: try the compact form
@@ -185,34 +231,45 @@ void NeighbourList::prepare(int n, bool compact) {
   // Only the form in use holds memory.
   index_.resize(compact_ ? 0 : size);
   offset_.resize(compact_ ? size : 0);
+  const std::size_t near_size = near_radius_ > 0 ? std::size_t(near_capacity_) * std::size_t(n) : 0;
+  near_count_.resize(near_radius_ > 0 ? std::size_t(n) : 0);
+  near_index_.resize(compact_ ? 0 : near_size);
+  near_offset_.resize(compact_ ? near_size : 0);
 }
 
 void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real radius,
                            ListBuilder builder, cudaStream_t stream) {
   const int n = g.num_particles;
   if (n == 0) return;
-  MPS_CUDA_CHECK(cudaMemsetAsync(stats_.get(), 0, 2 * sizeof(int), stream));
-  const real radius2 = radius * radius;
+  MPS_CUDA_CHECK(cudaMemsetAsync(stats_.get(), 0, kStats * sizeof(int), stream));
+  const real radius2 = radius * radius, near_radius2 = near_radius_ * near_radius_;
+  int* near_count = near_radius_ > 0 ? near_count_.get() : nullptr;
   if (compact_)
     launch_builder(
         builder, p.pos4, g,
-        ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},
-        count_.get(), stats_.get(), stream);
+        ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_,
+                          near_count ? near_offset_.get() : nullptr, near_capacity_, near_radius2},
+        count_.get(), near_count, stats_.get(), stream);
   else
-    launch_builder(builder, p.pos4, g,
-                   ListAppend<int>{index_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_},
-                   count_.get(), stats_.get(), stream);
-  stats_.download(h_stats_, 2, stream);
+    launch_builder(
+        builder, p.pos4, g,
+        ListAppend<int>{index_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_,
+                        near_count ? near_index_.get() : nullptr, near_capacity_, near_radius2},
+        count_.get(), near_count, stats_.get(), stream);
+  stats_.download(h_stats_, kStats, stream);
 }
 
 bool NeighbourList::complete(int n, cudaStream_t stream) {
   if (n == 0) return true;
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream));
   const bool too_far = compact_ && h_stats_[1] != 0;
-  if (h_stats_[0] <= capacity_ && !too_far) return true;
+  const bool near_short = near_radius_ > 0 && h_stats_[2] > near_capacity_;
+  if (h_stats_[0] <= capacity_ && !too_far && !near_short) return true;
   if (too_far) compact_ = false;  // this set's neighbours lie too far apart in memory
-  if (h_stats_[0] > capacity_)
-    capacity_ = (h_stats_[0] * 5 / 4 + 31) / 32 * 32;  // headroom for compression
+  // headroom for compression
+  const auto grown = [](int most) { return (most * 5 / 4 + 31) / 32 * 32; };
+  if (h_stats_[0] > capacity_) capacity_ = grown(h_stats_[0]);
+  if (near_short) near_capacity_ = grown(h_stats_[2]);
   return false;
 }
 

@@ -81,14 +81,26 @@ StageGraph::Key NeighbourSearch::rebuild_key(const DeviceParticles& from, int n,
   const bool listed = cfg.engine == Engine::kList;
   // The engine and the list builder in one number: both choose the captured launches.
   const int launches = kListBuilders * int(cfg.engine) + int(cfg.list_builder);
-  return {from.position.get(),
-          listed ? list_.entries() : nullptr,
-          n,
-          listed ? list_.capacity() : 0,
-          listed ? int(list_.compact()) : 0,
-          launches,
-          false,
-          layout_};
+  StageGraph::Key key{from.position.get(),
+                      listed ? list_.entries() : nullptr,
+                      n,
+                      listed ? list_.capacity() : 0,
+                      listed ? int(list_.compact()) : 0,
+                      launches,
+                      false,
+                      layout_};
+  if (listed) {
+    key.near_list = list_.near_entries();
+    key.near_capacity = list_.near_capacity();
+  }
+  return key;
+}
+
+void NeighbourSearch::set_collision_distance(real distance) {
+  const real near = distance > 0 ? distance + skin_ : 0;
+  if (near == list_.near_radius()) return;
+  list_.set_near_radius(near);
+  list_stale_ = true;  // built again with (or without) the short list before its next use
 }
 
 ParticleView NeighbourSearch::sorted_view(DeviceParticles& to, int n) {
@@ -136,6 +148,7 @@ DeviceBuckets NeighbourSearch::buckets(int n) const {
   g.nz = grid_.geometry().nz;
   g.tiles = tiles_.view();
   g.list = list_.view();
+  g.collision_list = list_.near_view();
   return g;
 }
 
@@ -145,6 +158,8 @@ std::size_t NeighbourSearch::bytes_per_particle(const EngineConfig& cfg) const {
   std::size_t bytes = 4 * sizeof(int) + 16;
   if (keeps_order(cfg)) bytes += sizeof(Vec4);
   if (cfg.engine == Engine::kList) bytes += (NeighbourList::kInitialCapacity + 1) * sizeof(int);
+  if (cfg.engine == Engine::kList && cfg.collision_list)
+    bytes += (NeighbourList::kInitialNearCapacity + 1) * sizeof(int);
   return bytes;
 }
 

@@ -56,6 +56,9 @@ class NeighbourSearch {
   void request_rebuild() { rebuild_ = true; }
   // A switch to the list engine needs the positions of a sort it made.
   void engine_changed(const EngineConfig& cfg);
+  // The collision's short list of the pairs within `distance` plus the skin (the closest
+  // they can have been at the last sort), built with the list; 0: none.
+  void set_collision_distance(real distance);
 
   DeviceBuckets buckets(int n) const;
   // Positions at the last sort (the displacement reduction), nullptr unless listed.

@@ -56,12 +56,15 @@ class StageGraph {
     const void* pos = nullptr;
     const void* list = nullptr;
     int n = 0, block = 0, batch = 0,
-        variant = 0;                       // which kernels (launch_variant, the list builder)
-    bool timed = false;                    // the stage timer's events are nodes of the graph
-    long layout = 0;                       // NeighbourSearch::layout(): the arrays' allocation
+        variant = 0;                  // which kernels (launch_variant, the list builder)
+    bool timed = false;               // the stage timer's events are nodes of the graph
+    long layout = 0;                  // NeighbourSearch::layout(): the arrays' allocation
+    const void* near_list = nullptr;  // the collision's short list, and its capacity
+    int near_capacity = 0;
     bool operator==(const Key& o) const {  // nvcc compiles this header as C++17
       return pos == o.pos && list == o.list && n == o.n && block == o.block && batch == o.batch &&
-             variant == o.variant && timed == o.timed && layout == o.layout;
+             variant == o.variant && timed == o.timed && layout == o.layout &&
+             near_list == o.near_list && near_capacity == o.near_capacity;
     }
   };
   StageGraph() = default;

@@ -50,8 +50,8 @@ struct EngineEntry {
   // pass instead of in a pass of its own.
   bool least_pressure_first = false;
   // List engine: lanes that share a particle's list (1, 2 or 4), each walking every
-  // lanes-th entry, their sums combined by warp shuffles. The default, list-lanes4-fusedmin,
-  // has both: over the full 1 s dam break on an H100 it took 5.14 s against list's 6.08 s
+  // lanes-th entry, their sums combined by warp shuffles. list-lanes4-fusedmin has both:
+  // over the full 1 s dam break on an H100 it took 5.14 s against list's 6.08 s
   // (profiling/RESULTS.md, thirteenth session).
   int list_lanes = 1;
   // CPU: sorts by bucket only when a pair could have closed the bucket skin since the last
@@ -59,6 +59,12 @@ struct EngineEntry {
   // sort was, which a checkpoint keeps (Solver::last_sort_positions), so a restart still
   // matches an uninterrupted run to the last bit.
   bool sorts_when_due = false;
+  // List engine: the collision walks a short list of its own, the pairs within the
+  // collision distance plus the skin (0.9 + 0.42 l0 against the list's 2.52 l0 at skin
+  // 0.2: a seventh of the entries), written by the same walk of the list build. The
+  // default, list-lanes4-fusedmin-collision, has it: its median step of the full dam
+  // break is 8.5 % shorter than list-lanes4-fusedmin's (H100, fourteenth session).
+  bool collision_list = false;
 };
 
 inline constexpr EngineEntry kEngines[] = {
@@ -94,9 +100,12 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "Verlet list as list, each particle's entries shared by 4 lanes", kDefaultListBuilder, false,
      4},
-    {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.2,
+    {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.2,
      "list-lanes4, the least pressure found by the gradient pass's first walk", kDefaultListBuilder,
      true, 4},
+    {"list-lanes4-fusedmin-collision", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.2,
+     "list-lanes4-fusedmin, the collision over a short list of its own", kDefaultListBuilder, true,
+     4, false, true},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density, viscosity, collision, least pressure, gradient by vectorised rows (others as opt1)"},
     {"simd-kept", Backend::kCpu, Engine::kSimd, 0, 0, false, false, 0.2,

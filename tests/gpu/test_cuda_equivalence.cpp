@@ -34,17 +34,29 @@ struct EngineCase {
   int block;
 };
 
-const EngineCase kEngines[] = {{"opt1", 64},         {"opt2", 16},
-                               {"opt2", 32},         {"opt2", 64},
-                               {"opt2", 128},        {"warp", 128},
-                               {"warp", 256},        {"thread", 128},
-                               {"list", 64},         {"list", 128},
-                               {"list-batch1", 128}, {"list-batch8", 128},
-                               {"list-wide", 128},   {"list-tilebuild", 128},
-                               {"list-staged", 128}, {"list-fusedmin", 128},
-                               {"list-lanes2", 128}, {"list-lanes4", 64},
-                               {"list-lanes4", 128}, {"list-lanes4-fusedmin", 128},
-                               {"tile", 64},         {"tile", 128},
+const EngineCase kEngines[] = {{"opt1", 64},
+                               {"opt2", 16},
+                               {"opt2", 32},
+                               {"opt2", 64},
+                               {"opt2", 128},
+                               {"warp", 128},
+                               {"warp", 256},
+                               {"thread", 128},
+                               {"list", 64},
+                               {"list", 128},
+                               {"list-batch1", 128},
+                               {"list-batch8", 128},
+                               {"list-wide", 128},
+                               {"list-tilebuild", 128},
+                               {"list-staged", 128},
+                               {"list-fusedmin", 128},
+                               {"list-lanes2", 128},
+                               {"list-lanes4", 64},
+                               {"list-lanes4", 128},
+                               {"list-lanes4-fusedmin", 128},
+                               {"list-lanes4-fusedmin-collision", 128},
+                               {"tile", 64},
+                               {"tile", 128},
                                {"tile", 256}};
 
 std::string engine_label(const EngineCase& e) {
@@ -235,8 +247,10 @@ std::vector<int> index_by_id(const ParticleSet& p) {
   return where;
 }
 
-// Compares the GPU's current density and viscosity passes with a CPU pass on the same
-// positions, freshly sorted; returns the largest relative error of the two.
+// Compares the GPU's current density, viscosity and collision passes with a CPU pass on
+// the same positions, freshly sorted; returns the largest relative error of the three.
+// (The collision may walk a short list of its own: the pairs then within its distance
+// must have been within it plus the skin at the last sort.)
 double pass_error_against_fresh_cpu(Solver& gpu, const Case& c) {
   Case now = c;
   now.particles = gpu.host_particles();
@@ -245,7 +259,7 @@ double pass_error_against_fresh_cpu(Solver& gpu, const Case& c) {
   Solver cpu(now, reference);
   cpu.sort();
   double worst = 0;
-  for (Stage st : {kDensity, kViscosity}) {
+  for (Stage st : {kDensity, kViscosity, kCollision}) {
     gpu.neighbour_pass(st);
     cpu.neighbour_pass(st);
     const ParticleSet& pg = gpu.host_particles();
@@ -273,7 +287,8 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
   c.physics.bucket_skin = find_engine(Backend::kCuda, "list").bucket_skin;
   c.physics.bucket_skin_given = true;
-  for (const char* engine : {"list", "list-tilebuild", "list-lanes4", "tile"}) {
+  for (const char* engine :
+       {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision", "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;

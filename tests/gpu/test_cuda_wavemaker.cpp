@@ -6,9 +6,10 @@
 // The deficit falls with the spacing, slower than first order (docs/physics.md "Open
 // questions", "Wave maker height"): H / theory at 0.6 m is 0.87 at l0 = 0.02 m (CPU),
 // 0.88-0.945 in three CPU runs at 0.01 m, and on an H100 (2026-12-22) 0.879 at 5 mm and
-// 0.952 at 2.5 mm with the list engine, 0.875 and 0.936 with list-lanes4-fusedmin. So the issue's
-// 10 % is asserted where it is met, at 2.5 mm (80 particles over the depth); at 5 mm the test
-// asserts that halving l0 shrinks the error.
+// 0.952 at 2.5 mm with the list engine, 0.875 and 0.936 with list-lanes4-fusedmin, 0.919 and
+// 0.925 with list-lanes4-fusedmin-collision (the same pairs summed in other orders). So the
+// issue's 10 % is asserted where it is met, at 2.5 mm (80 particles over the depth); at 5 mm the
+// test asserts that halving l0 shrinks the error.
 #include <gtest/gtest.h>
 
 #include <cmath>
