@@ -236,11 +236,11 @@ TEST(ContinuityDensity, CaseKeys) {
   EXPECT_DOUBLE_EQ(c.physics.density_diffusion, 0.2);
   EXPECT_THROW(load_case(file, {"physics.density_model=\"sph\""}), CaseError);
   EXPECT_THROW(load_case(file, {"physics.density_diffusion=-0.1"}), CaseError);
-  // the P1 case sets the model with the sum form and the extrapolated wall pressure
+  // the P1 case sets the model with the minimum form and the extrapolated wall pressure
   const Case p1 = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak2d_pressure.toml",
                             {"particles.spacing=0.04"});
   EXPECT_EQ(p1.physics.density_model, DensityModel::kContinuity);
-  EXPECT_EQ(p1.physics.gradient_form, GradientForm::kSum);
+  EXPECT_EQ(p1.physics.gradient_form, GradientForm::kMinimum);
   EXPECT_EQ(p1.physics.wall_pressure, WallPressure::kExtrapolated);
 }
 

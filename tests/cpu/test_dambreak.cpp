@@ -271,11 +271,12 @@ TEST(DamBreak, EarlyCollapseFollowsPotentialFlow) {
                         {"particles.spacing=0.01", "fluid.size=[0.095,0.1,0.195]"}, 0.1, 0.2);
 }
 
-// The 2D dam break of Marrone et al. (2011) at H/30 against a converged SPH solution of
-// the same instantaneous release (TrixiParticles.jl at H/400,
+// The 2D dam break of Marrone et al. (2011) as shipped (H/60) against a converged SPH
+// solution of the same instantaneous release (TrixiParticles.jl at H/400,
 // validation/data/dambreak2d_front_trixiparticles_h400.csv): the leading particle, as the
 // reference measures it, within 5 % (the front target) on average over
-// t* = 0.25-2.2. docs/validation.md has H/60-H/240 (2.0-1.0 %).
+// t* = 0.25-2.2. docs/validation.md has H/60-H/240. (At H/30 the case's minimum-form
+// gradient lags by 8 %: too coarse for this front; about 100 s on 2 cores at H/60.)
 TEST(DamBreak, SurgeFront2DFollowsConvergedSph) {
   const std::string data =
       MPS_SOURCE_DIR "/validation/data/dambreak2d_front_trixiparticles_h400.csv";
@@ -290,8 +291,7 @@ TEST(DamBreak, SurgeFront2DFollowsConvergedSph) {
     if (t >= 0.25 && t <= 2.2) reference.emplace_back(t, x);
   }
   ASSERT_GE(reference.size(), 30u) << data;
-  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak2d_pressure.toml",
-                           {"particles.spacing=0.02"});
+  const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak2d_pressure.toml", {});
   const double H = 0.6, time_scale = std::sqrt(-c.physics.gravity[1] / H);
   Solver s(c, SolverOptions{});
   double sum = 0;
@@ -303,7 +303,7 @@ TEST(DamBreak, SurgeFront2DFollowsConvergedSph) {
     sum += std::abs(leading_particle(s.host_particles(), c.physics.l0) / H - x_ref) / x_ref;
   }
   const double mean = sum / double(reference.size());
-  std::cout << "2D front against converged SPH at H/30: mean relative error " << mean << "\n";
+  std::cout << "2D front against converged SPH at H/60: mean relative error " << mean << "\n";
   EXPECT_LT(mean, 0.05);
 }
 
