@@ -389,7 +389,7 @@ struct StepTimes {
 struct RunResult {
   std::string probes;  // the last probe values
   long steps = 0, now_at = 0;
-  double time = 0, wall = 0, exchange = 0;
+  double time = 0, wall = 0, exchange = 0, exchange_bytes = 0;
   double inputs = 0, setup = 0;  // [s] from the start: the case and particles read, the solver made
   StepTimes times;
   std::string outcome, exits;
@@ -415,7 +415,8 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
     const double steps = double(std::max(1L, r.steps));
     log << "halo      " << r.exchange / steps * 1e3
         << " ms/step in the halo exchange (slowest rank), " << r.wall / steps * 1e3
-        << " ms/step in all\n\nrebalances:\n";
+        << " ms/step in all; " << r.exchange_bytes / steps / 1e3
+        << " kB/step sent (the most of a rank: refreshes, rebuilds, migration)\n\nrebalances:\n";
     for (const std::string& line : r.rebalances) log << "  " << line << "\n";
   }
   if (!r.stages_timed) {
@@ -915,9 +916,11 @@ int run_case(const RunOptions& opt, World& w) {
   r.wall = seconds_since(t0);
   std::vector<double> seconds(s.stage_seconds().begin(), s.stage_seconds().end());
   seconds.push_back(part->exchange_seconds());
+  seconds.push_back(part->exchange_bytes());
   w.max(seconds);
   std::copy(seconds.begin(), seconds.begin() + kNumStages, r.stage_seconds.begin());
   r.exchange = seconds[kNumStages];
+  r.exchange_bytes = seconds[kNumStages + 1];
   r.stages_timed = backend != Backend::kCuda || opt.solver.profile_stages;
   ParticleSet final_state;
   const std::string gathered = attempt([&] { final_state = part->gather_output(s); });

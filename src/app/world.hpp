@@ -37,8 +37,9 @@ class Partition {
   }
   // "x columns [0,12) 3400 ...", "boxes [0,35)x[0,14) 5210 ..." or "" on one rank.
   virtual std::string describe(Solver& solver) = 0;
-  // Seconds spent exchanging data since the start.
+  // Seconds spent exchanging data since the start, and the bytes this rank sent.
   virtual double exchange_seconds() const = 0;
+  virtual double exchange_bytes() const { return 0; }
 };
 
 class World {

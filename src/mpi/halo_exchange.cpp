@@ -119,6 +119,7 @@ void HaloExchange::swap_known(const PerPeer<T>& send, PerPeer<T>& recv) const {
   for (std::size_t k = 0; k < n; ++k) {
     MPI_Irecv(recv[k].data(), bytes(recv[k]), MPI_BYTE, peers_[k], 0, comm_, &req[k]);
     MPI_Isend(send[k].data(), bytes(send[k]), MPI_BYTE, peers_[k], 0, comm_, &req[n + k]);
+    bytes_sent_ += std::uint64_t(bytes(send[k]));
   }
   MPI_Waitall(int(req.size()), req.data(), MPI_STATUSES_IGNORE);
 }
@@ -314,6 +315,7 @@ void HaloExchange::swap_values(int width, const real* sent, real* received) {
     MPI_Isend(sent + std::size_t(sent_offset_[k]) * width,
               (sent_offset_[k + 1] - sent_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_,
               &req[n + k]);
+    bytes_sent_ += std::uint64_t(sent_offset_[k + 1] - sent_offset_[k]) * std::uint64_t(b);
   }
   MPI_Waitall(int(req.size()), req.data(), MPI_STATUSES_IGNORE);
 }

@@ -59,6 +59,9 @@ class HaloExchange : public StepHooks {
   const std::vector<int>& peers() const { return peers_; }
   // Wall-clock seconds spent in the hooks and reductions since construction.
   double seconds() const { return seconds_; }
+  // Bytes this rank has sent its peers since construction: halo refreshes, halo
+  // rebuilds and migrations (the reductions' few bytes left out).
+  std::uint64_t bytes_sent() const { return bytes_sent_; }
 
  private:
   template <class T>
@@ -100,6 +103,7 @@ class HaloExchange : public StepHooks {
   bool stale_ = true;      // the slots predate the halo or the latest sort
   long slots_sorts_ = -1;  // the solver's rebuild count the slots were resolved at
   double seconds_ = 0;
+  mutable std::uint64_t bytes_sent_ = 0;  // counted where the messages go (const helpers)
 };
 
 }  // namespace mps

@@ -64,6 +64,7 @@ class BoxPartition final : public Partition {
            to_string(halo_) + ": " + exchange_->describe_messages(s) + ")";
   }
   double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
+  double exchange_bytes() const override { return exchange_ ? double(exchange_->bytes_sent()) : 0; }
 
  private:
   static int ranks(MPI_Comm comm) {
