@@ -9,9 +9,10 @@ the simulated P1 averaged over t* +-0.125 about each reference time (a time mean
 particle pressure at a wall is noisy; the reference is a smooth envelope).
 Until that case is in the tree the check is listed as pending. The case as shipped (c =
 48.5 m/s = 20 sqrt(g H), as the reference) at l0 = H/60, H/120 and H/240; the quick
-subset at H/30. The flow after the impact is chaotic (with the walls' own pressure, four
-starts that differ by 1e-4 l0 read mean p* 0.56-1.01 at H/60; with the case's
-extrapolated wall pressure 1.18-1.22), so at each spacing of the full suite the lattice
+subset at H/30. The flow after the impact is chaotic (with the sum form of the gradient
+and the walls' own pressure, four starts that differ by 1e-4 l0 read mean p* 0.56-1.01
+at H/60; with the extrapolated wall pressure 1.18-1.22; with the case's minimum form
+0.87-1.00), so at each spacing of the full suite the lattice
 start has an ensemble beside it: ENSEMBLE_SEEDS starts with the fluid moved by up to
 JITTER l0 (`particles.jitter`), whose mean trace is the check's figure and whose members'
 spread is its uncertainty.
