@@ -11,6 +11,8 @@ mkdir -p "$out"
 for pair in "thread_density:thread_kernel<mps::NumberDensityTerm" \
   "list_density:list_kernel<.*NumberDensityTerm" "list_gradient:list_kernel<.*SumGradientTerm" \
   "list_viscosity:list_kernel<.*ViscosityTerm" "list_build:build_list_by_threads_kernel" \
+  "lanes_density:list_lanes_kernel<.*NumberDensityTerm" "lanes_collision:list_lanes_kernel<.*CollisionTerm" \
+  "lanes_gradient:list_lanes_kernel<.*MinimumGradientTerm" \
   "list_build_staged:build_list_by_threads_staged_kernel" \
   "tile_density:tile_kernel<.*NumberDensityTerm" "bucket_tiles:cut_rows_kernel"; do
   name=${pair%%:*}
