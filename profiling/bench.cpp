@@ -337,10 +337,12 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
     add_search_share(o, r);
   }
   r.step_floor = step_floor_ms(r.count, r.ceilings);
-  // The default engine beside the list it refines (lanes, the least pressure fused).
-  const char* fastest = find_engine(Backend::kCuda, "").name;
-  const std::pair<const char*, bool> runs[] = {{"thread", false}, {"thread", true}, {"list", false},
-                                               {"list", true},    {fastest, true},  {"tile", true}};
+  // The default engine beside the list it refines (lanes, the least pressure fused, the collision's
+  // own list).
+  const char* default_engine = find_engine(Backend::kCuda, "").name;
+  const std::pair<const char*, bool> runs[] = {{"thread", false},      {"thread", true},
+                                               {"list", false},        {"list", true},
+                                               {default_engine, true}, {"tile", true}};
   for (const auto& [engine, graphs] : runs) {
     r.step_runs.push_back(run_steps(c, o, engine, graphs));
     r.rows.push_back({"step",
