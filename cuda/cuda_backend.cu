@@ -318,9 +318,9 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
                       launch_variant(cfg_),
                       timer_.enabled(),
                       search_.layout()};
-  *h_dt_ = dt;  // the graph's first node copies it to the device
   key.near_list = search_.list().near_entries();
   key.near_capacity = search_.list().near_capacity();
+  *h_dt_ = dt;  // the graph's first node copies it to the device
   graphs_[current_].launch(key, stream_, timer_, stages);
 }
 

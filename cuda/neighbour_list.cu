@@ -54,22 +54,27 @@ struct ListAppend {
   // Into i's list and its short list in place (near_found counts the short list's).
   __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
                                              int& found, int& near_found) const {
-    const real dx = o.x - self.x, dy = o.y - self.y, dz = o.z - self.z;
-    const real r2 = dx * dx + dy * dy + dz * dz;
+    const real r2 = distance2(self, o);
     if (j == i || r2 >= radius2) return;
-    if (found < capacity) store(entries + i + std::size_t(found) * pitch, i, j, too_far);
-    ++found;
-    if (r2 >= near_radius2) return;
-    if (near_found < near_capacity)
-      store(near_entries + i + std::size_t(near_found) * pitch, i, j, too_far);
-    ++near_found;
+    put(entries + i, pitch, capacity, i, j, found);
+    if (r2 < near_radius2) put(near_entries + i, pitch, near_capacity, i, j, near_found);
   }
   // Into a list whose k-th entry is first[k stride] (a block's staging in shared memory).
   __device__ __forceinline__ void to(Entry* first, int stride, int i, const Vec4& self, int j,
                                      const Vec4& o, int& found) const {
+    if (j == i || distance2(self, o) >= radius2) return;
+    put(first, stride, capacity, i, j, found);
+  }
+
+ private:
+  __device__ __forceinline__ static real distance2(const Vec4& self, const Vec4& o) {
     const real dx = o.x - self.x, dy = o.y - self.y, dz = o.z - self.z;
-    if (j == i || dx * dx + dy * dy + dz * dz >= radius2) return;
-    if (found < capacity) store(first + std::size_t(found) * stride, i, j, too_far);
+    return dx * dx + dy * dy + dz * dz;
+  }
+  // Entry `found` of a list whose k-th entry is first[k stride], if within `cap`.
+  __device__ __forceinline__ void put(Entry* first, int stride, int cap, int i, int j,
+                                      int& found) const {
+    if (found < cap) store(first + std::size_t(found) * stride, i, j, too_far);
     ++found;
   }
 };
@@ -211,30 +216,49 @@ NeighbourList::~NeighbourList() {
   cudaFreeHost(h_stats_);
 }
 
+void NeighbourList::Entries::resize(int n, bool compact) {
+  count.resize(std::size_t(n));
+  const std::size_t size = std::size_t(capacity) * std::size_t(n);
+  // Only the form in use holds memory.
+  index.resize(compact ? 0 : size);
+  offset.resize(compact ? size : 0);
+}
+
+DeviceList NeighbourList::Entries::view(bool compact, int pitch) const {
+  return {count.get(), compact ? nullptr : index.get(), compact ? offset.get() : nullptr, pitch};
+}
+
 DeviceList NeighbourList::view() const {
-  return {count_.get(), compact_ ? nullptr : index_.get(), compact_ ? offset_.get() : nullptr,
-          pitch_};
+  return list_.view(compact_, pitch_);
 }
 
 DeviceList NeighbourList::near_view() const {
-  if (near_radius_ <= 0) return {};
-  return {near_count_.get(), compact_ ? nullptr : near_index_.get(),
-          compact_ ? near_offset_.get() : nullptr, pitch_};
+  return near_radius_ > 0 ? near_.view(compact_, pitch_) : DeviceList{};
 }
 
 void NeighbourList::prepare(int n, bool compact) {
   pitch_ = n;
   if (compact != asked_compact_) compact_ = compact;  // a new request: try the compact form
   asked_compact_ = compact;
-  count_.resize(std::size_t(n));
-  const std::size_t size = std::size_t(capacity_) * std::size_t(n);
-  // Only the form in use holds memory.
-  index_.resize(compact_ ? 0 : size);
-  offset_.resize(compact_ ? size : 0);
-  const std::size_t near_size = near_radius_ > 0 ? std::size_t(near_capacity_) * std::size_t(n) : 0;
-  near_count_.resize(near_radius_ > 0 ? std::size_t(n) : 0);
-  near_index_.resize(compact_ ? 0 : near_size);
-  near_offset_.resize(compact_ ? near_size : 0);
+  list_.resize(n, compact_);
+  near_.resize(near_radius_ > 0 ? n : 0, compact_);
+}
+
+template <class Entry>
+void NeighbourList::launch_as(const ParticleView& p, const DeviceBuckets& g, real radius,
+                              ListBuilder builder, cudaStream_t stream) {
+  const bool near = near_radius_ > 0;
+  const ListAppend<Entry> append{list_.at<Entry>(),
+                                 g.num_particles,
+                                 list_.capacity,
+                                 radius * radius,
+                                 stats_.get() + 1,
+                                 dummies_,
+                                 near ? near_.at<Entry>() : nullptr,
+                                 near_.capacity,
+                                 near_radius_ * near_radius_};
+  launch_builder(builder, p.pos4, g, append, list_.count.get(), near ? near_.count.get() : nullptr,
+                 stats_.get(), stream);
 }
 
 void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real radius,
@@ -242,20 +266,10 @@ void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real r
   const int n = g.num_particles;
   if (n == 0) return;
   MPS_CUDA_CHECK(cudaMemsetAsync(stats_.get(), 0, kStats * sizeof(int), stream));
-  const real radius2 = radius * radius, near_radius2 = near_radius_ * near_radius_;
-  int* near_count = near_radius_ > 0 ? near_count_.get() : nullptr;
   if (compact_)
-    launch_builder(
-        builder, p.pos4, g,
-        ListAppend<short>{offset_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_,
-                          near_count ? near_offset_.get() : nullptr, near_capacity_, near_radius2},
-        count_.get(), near_count, stats_.get(), stream);
+    launch_as<short>(p, g, radius, builder, stream);
   else
-    launch_builder(
-        builder, p.pos4, g,
-        ListAppend<int>{index_.get(), n, capacity_, radius2, stats_.get() + 1, dummies_,
-                        near_count ? near_index_.get() : nullptr, near_capacity_, near_radius2},
-        count_.get(), near_count, stats_.get(), stream);
+    launch_as<int>(p, g, radius, builder, stream);
   stats_.download(h_stats_, kStats, stream);
 }
 
@@ -263,13 +277,13 @@ bool NeighbourList::complete(int n, cudaStream_t stream) {
   if (n == 0) return true;
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream));
   const bool too_far = compact_ && h_stats_[1] != 0;
-  const bool near_short = near_radius_ > 0 && h_stats_[2] > near_capacity_;
-  if (h_stats_[0] <= capacity_ && !too_far && !near_short) return true;
+  const bool short_of = h_stats_[0] > list_.capacity;
+  const bool near_short_of = near_radius_ > 0 && h_stats_[2] > near_.capacity;
+  if (!short_of && !too_far && !near_short_of) return true;
   if (too_far) compact_ = false;  // this set's neighbours lie too far apart in memory
-  // headroom for compression
-  const auto grown = [](int most) { return (most * 5 / 4 + 31) / 32 * 32; };
-  if (h_stats_[0] > capacity_) capacity_ = grown(h_stats_[0]);
-  if (near_short) near_capacity_ = grown(h_stats_[2]);
+  const auto grown = [](int most) { return (most * 5 / 4 + 31) / 32 * 32; };  // headroom
+  if (short_of) list_.capacity = grown(h_stats_[0]);
+  if (near_short_of) near_.capacity = grown(h_stats_[2]);
   return false;
 }
 

@@ -7,6 +7,8 @@
 
 #include <cuda_runtime.h>
 
+#include <type_traits>
+
 #include "device_buffer.hpp"
 #include "neighbour_engines.cuh"
 #include "physics/particle_view.hpp"
@@ -51,28 +53,49 @@ class NeighbourList {
   // The short list (count nullptr where there is none).
   DeviceList near_view() const;
   // The entries' storage, in whichever form is in use (identifies the list's memory).
-  const void* entries() const {
-    return compact_ ? static_cast<const void*>(offset_.get()) : index_.get();
-  }
-  const void* near_entries() const {
-    return compact_ ? static_cast<const void*>(near_offset_.get()) : near_index_.get();
-  }
-  int capacity() const { return capacity_; }
-  int near_capacity() const { return near_radius_ > 0 ? near_capacity_ : 0; }
+  const void* entries() const { return list_.data(compact_); }
+  const void* near_entries() const { return near_.data(compact_); }
+  int capacity() const { return list_.capacity; }
+  int near_capacity() const { return near_radius_ > 0 ? near_.capacity : 0; }
   bool compact() const { return compact_; }
   // The form asked for at the last build (compact() may have fallen back from it).
   bool asked_compact() const { return asked_compact_; }
-  std::size_t bytes() const {
-    return (index_.size() + near_index_.size() + count_.size() + near_count_.size()) * sizeof(int) +
-           (offset_.size() + near_offset_.size()) * sizeof(short);
-  }
+  std::size_t bytes() const { return list_.bytes() + near_.bytes(); }
 
  private:
-  int capacity_ = kInitialCapacity, near_capacity_ = kInitialNearCapacity, pitch_ = 0;
+  // One list's storage: a count per particle and up to `capacity` entries each, entry k of
+  // particle i at i + k pitch, as 16-bit offsets (compact) or 32-bit indices; only the
+  // form in use holds memory.
+  struct Entries {
+    int capacity;
+    DeviceBuffer<int> count, index;
+    DeviceBuffer<short> offset;
+    void resize(int n, bool compact);  // for n particles (0: none)
+    DeviceList view(bool compact, int pitch) const;
+    const void* data(bool compact) const {
+      return compact ? static_cast<const void*>(offset.get()) : index.get();
+    }
+    template <class Entry>
+    Entry* at() {
+      if constexpr (std::is_same_v<Entry, short>)
+        return offset.get();
+      else
+        return index.get();
+    }
+    std::size_t bytes() const {
+      return (count.size() + index.size()) * sizeof(int) + offset.size() * sizeof(short);
+    }
+  };
+  // launch() in the form in use (Entry: short for compact, int otherwise).
+  template <class Entry>
+  void launch_as(const ParticleView& p, const DeviceBuckets& g, real radius, ListBuilder builder,
+                 cudaStream_t stream);
+
+  Entries list_{kInitialCapacity, {}, {}, {}}, near_{kInitialNearCapacity, {}, {}, {}};
+  int pitch_ = 0;
   real near_radius_ = 0;
   bool compact_ = false, asked_compact_ = false, dummies_ = true;
-  DeviceBuffer<int> count_, index_, near_count_, near_index_, stats_;
-  DeviceBuffer<short> offset_, near_offset_;
+  DeviceBuffer<int> stats_;
   int* h_stats_ = nullptr;  // pinned
 };
 

@@ -914,13 +914,15 @@ int run_case(const RunOptions& opt, World& w) {
     code = fail(error);
   }
   r.wall = seconds_since(t0);
-  std::vector<double> seconds(s.stage_seconds().begin(), s.stage_seconds().end());
-  seconds.push_back(part->exchange_seconds());
-  seconds.push_back(part->exchange_bytes());
-  w.max(seconds);
-  std::copy(seconds.begin(), seconds.begin() + kNumStages, r.stage_seconds.begin());
-  r.exchange = seconds[kNumStages];
-  r.exchange_bytes = seconds[kNumStages + 1];
+  // The slowest rank's stage and exchange seconds and the busiest rank's bytes, in one
+  // reduction.
+  std::vector<double> maxima(s.stage_seconds().begin(), s.stage_seconds().end());
+  maxima.push_back(part->exchange_seconds());
+  maxima.push_back(part->exchange_bytes());
+  w.max(maxima);
+  std::copy(maxima.begin(), maxima.begin() + kNumStages, r.stage_seconds.begin());
+  r.exchange = maxima[kNumStages];
+  r.exchange_bytes = maxima[kNumStages + 1];
   r.stages_timed = backend != Backend::kCuda || opt.solver.profile_stages;
   ParticleSet final_state;
   const std::string gathered = attempt([&] { final_state = part->gather_output(s); });

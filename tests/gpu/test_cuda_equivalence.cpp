@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <iterator>
 #include <string>
 #include <utility>
 #include <vector>
@@ -34,30 +35,19 @@ struct EngineCase {
   int block;
 };
 
-const EngineCase kEngines[] = {{"opt1", 64},
-                               {"opt2", 16},
-                               {"opt2", 32},
-                               {"opt2", 64},
-                               {"opt2", 128},
-                               {"warp", 128},
-                               {"warp", 256},
-                               {"thread", 128},
-                               {"list", 64},
-                               {"list", 128},
-                               {"list-batch1", 128},
-                               {"list-batch8", 128},
-                               {"list-wide", 128},
-                               {"list-tilebuild", 128},
-                               {"list-staged", 128},
-                               {"list-fusedmin", 128},
-                               {"list-lanes2", 128},
-                               {"list-lanes4", 64},
-                               {"list-lanes4", 128},
-                               {"list-lanes4-fusedmin", 128},
-                               {"list-lanes4-fusedmin-collision", 128},
-                               {"tile", 64},
-                               {"tile", 128},
-                               {"tile", 256}};
+// Every GPU engine of the table at its default block size, and beside them the block sizes
+// that stress a kernel's assumptions (opt2's staging chunks, warps and tiles of other sizes).
+std::vector<EngineCase> engine_cases() {
+  std::vector<EngineCase> cases;
+  for (const EngineEntry& e : mps::kEngines)
+    if (e.backend == Backend::kCuda) cases.push_back({e.name, e.default_block});
+  const EngineCase other_blocks[] = {{"opt2", 16},  {"opt2", 32}, {"opt2", 128},
+                                     {"warp", 256}, {"list", 64}, {"list-lanes4", 64},
+                                     {"tile", 64},  {"tile", 256}};
+  cases.insert(cases.end(), std::begin(other_blocks), std::end(other_blocks));
+  return cases;
+}
+const std::vector<EngineCase> kEngineCases = engine_cases();
 
 std::string engine_label(const EngineCase& e) {
   return std::string(e.engine) + "/" + std::to_string(e.block);
@@ -183,7 +173,8 @@ TEST_F(CudaTest, EveryStageMatchesCpuOnRandomParticles) {
       const auto seed = testing::fresh_seed();
       const Case c = testing::random_case(o, seed);
       for (Stage st : stages_of(scheme))
-        for (const EngineCase& e : kEngines) compare_stage(c, st, e, testing::describe(o, seed));
+        for (const EngineCase& e : kEngineCases)
+          compare_stage(c, st, e, testing::describe(o, seed));
     }
 }
 
@@ -197,7 +188,7 @@ TEST_F(CudaTest, CrowdedBucketsBeyondBlockAndStagingAreExact) {
   std::mt19937 rng(seed);
   for (int k = 0; k < 12; ++k) testing::detail::add_cluster(c, rng);  // 960 in one bucket
   for (Stage st : {kDensity, kViscosity, kGradient})
-    for (const EngineCase& e : kEngines)
+    for (const EngineCase& e : kEngineCases)
       compare_stage(c, st, e, "crowded seed=" + std::to_string(seed));
 }
 
@@ -219,7 +210,7 @@ TEST_F(CudaTest, EveryStageMatchesCpuOnDamBreakParticles) {
     std::vector<Stage> stages = stages_of(c.physics.scheme);
     stages.push_back(kShift);
     for (Stage st : stages)
-      for (const EngineCase& e : kEngines) compare_stage(c, st, e, name);
+      for (const EngineCase& e : kEngineCases) compare_stage(c, st, e, name);
   }
 }
 
@@ -236,7 +227,7 @@ TEST_F(CudaTest, CorrectedGradientMatchesCpuOnDamBreakParticles) {
     const Case c = advanced_case(name, 200, sets);
     ASSERT_EQ(c.physics.gradient_correction, GradientCorrection::kMatrix);
     const std::string what = std::string(name) + " " + to_string(c.physics.gradient_form);
-    for (const EngineCase& e : kEngines) compare_stage(c, kGradient, e, what + " matrix");
+    for (const EngineCase& e : kEngineCases) compare_stage(c, kGradient, e, what + " matrix");
   }
 }
 
