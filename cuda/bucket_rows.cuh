@@ -11,21 +11,27 @@
 
 namespace mps::cuda {
 
+// Row r's range [begin, end) of bucket b (r < g.stencil / 3), empty past the grid edge.
+__device__ __forceinline__ void row_range(const DeviceBuckets& g, int b, int r, int& begin,
+                                          int& end) {
+  const int* nbr = g.neighbours + 27 * b + 3 * r;
+  begin = end = 0;
+  const int centre = nbr[1];
+  if (centre < 0) return;
+  const int left = nbr[0] < 0 ? centre : nbr[0];
+  const int right = nbr[2] < 0 ? centre : nbr[2];
+  begin = g.first[left];
+  end = g.first[right] + g.count[right];
+}
+
 // The 9 ranges (3 in 2D) of bucket b's rows, empty past the grid edge.
 __device__ __forceinline__ void row_ranges(const DeviceBuckets& g, int b, int (&begin)[9],
                                            int (&end)[9]) {
   const int rows = g.stencil / 3;
-  const int* nbr = g.neighbours + 27 * b;
 #pragma unroll
   for (int r = 0; r < 9; ++r) {
     begin[r] = end[r] = 0;
-    if (r >= rows) continue;
-    const int centre = nbr[3 * r + 1];
-    if (centre < 0) continue;
-    const int left = nbr[3 * r] < 0 ? centre : nbr[3 * r];
-    const int right = nbr[3 * r + 2] < 0 ? centre : nbr[3 * r + 2];
-    begin[r] = g.first[left];
-    end[r] = g.first[right] + g.count[right];
+    if (r < rows) row_range(g, b, r, begin[r], end[r]);
   }
 }
 

@@ -137,6 +137,11 @@ double mean_ms(cudaStream_t stream, int reps, Fn&& fn) {
   return double(ms) / std::max(reps, 1);
 }
 
+// The builders that also write the collision's short list (cuda/neighbour_list.cu).
+bool writes_short_list(ListBuilder builder) {
+  return builder != ListBuilder::kStagedThreads && builder != ListBuilder::kTiles;
+}
+
 // A neighbour search of its own on the solver's current particles, gathering into the
 // spare ping-pong side: a rebuild's parts as the solver runs them, leaving the solver's
 // sort, tiles and list alone. Only the keys kernel writes the solver's particles: it
@@ -157,7 +162,9 @@ class SpareSearch {
     search_.gather(gpu_.device_particles(), gpu_.spare_particles(), n_, cfg_, stream());
   }
   // The whole list of the sorted particles, by the builder in the form asked.
+  // The collision's short list as the solver's where the builder writes one.
   void build_list(ListBuilder builder, bool compact) {
+    search_.list().set_near_radius(writes_short_list(builder) ? solver_near_radius() : 0);
     cfg_.list_builder = builder;
     cfg_.list_compact = compact;
     search_.build_list(gpu_.spare_particles(), n_, cfg_, stream());
@@ -165,6 +172,7 @@ class SpareSearch {
   // build_list's last build once more, in the form and capacity it settled on.
   void launch_list() { search_.launch_list(gpu_.spare_particles(), n_, cfg_, stream()); }
   const cuda::NeighbourList& list() const { return search_.list(); }
+  real solver_near_radius() const { return gpu_.search().list().near_radius(); }
   const cuda::NeighbourSearch& search() const { return search_; }
   cudaStream_t stream() const { return gpu_.stream(); }
   int size() const { return n_; }
@@ -201,6 +209,7 @@ RebuildTimes time_gpu_rebuild(Solver& solver, int reps) {
       spare.build_list(ListBuilder(b), form == 0);
       if (form == 0) t.compact_fits = spare.list().compact();
       t.list_capacity = spare.list().capacity();
+      t.short_list[b] = spare.list().near_radius() > 0;
       t.list_ms[b][form] = mean_ms(stream, reps, [&] { spare.launch_list(); });
     }
   return t;
@@ -215,23 +224,31 @@ GpuLists gpu_neighbour_lists(Solver& solver, ListBuilder builder, bool compact) 
   spare.build_list(builder, compact);
   const cudaStream_t stream = spare.stream();
   const std::size_t n = std::size_t(spare.size());
-  const cuda::DeviceList v = spare.list().view();
-  const std::size_t entries = std::size_t(spare.list().capacity()) * n;
-  const std::vector<int> count = download(v.count, n, stream);
-  const std::vector<int> index = download(v.index, v.index ? entries : 0, stream);
-  const std::vector<short> offset = download(v.offset, v.offset ? entries : 0, stream);
   GpuLists lists;
   lists.ids = download(gpu.spare_particles().id.get(), n, stream);
-  lists.neighbours.resize(n);
   lists.radius = double(spare.search().list_radius());
   lists.compact = spare.list().compact();
-  for (std::size_t i = 0; i < n; ++i)
-    for (int k = 0; k < count[i]; ++k) {
-      const std::size_t e = i + std::size_t(k) * std::size_t(v.pitch);
-      const std::size_t j =
-          lists.compact ? std::size_t(long(i) + offset[e]) : std::size_t(index[e]);
-      lists.neighbours[i].push_back(lists.ids[j]);
-    }
+  // One list's entries as ids, particle by particle.
+  const auto by_ids = [&](const cuda::DeviceList& v, int capacity) {
+    const std::size_t entries = std::size_t(capacity) * n;
+    const std::vector<int> count = download(v.count, n, stream);
+    const std::vector<int> index = download(v.index, v.index ? entries : 0, stream);
+    const std::vector<short> offset = download(v.offset, v.offset ? entries : 0, stream);
+    std::vector<std::vector<std::int64_t>> neighbours(n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int k = 0; k < std::min(count[i], capacity); ++k) {
+        const std::size_t e = i + std::size_t(k) * std::size_t(v.pitch);
+        const std::size_t j =
+            lists.compact ? std::size_t(long(i) + offset[e]) : std::size_t(index[e]);
+        neighbours[i].push_back(lists.ids[j]);
+      }
+    return neighbours;
+  };
+  lists.neighbours = by_ids(spare.list().view(), spare.list().capacity());
+  if (spare.list().near_radius() > 0) {
+    lists.near_radius = double(spare.list().near_radius());
+    lists.near_neighbours = by_ids(spare.list().near_view(), spare.list().near_capacity());
+  }
   return lists;
 }
 

@@ -54,16 +54,29 @@ struct ListAppend {
   // Into i's list and its short list in place (near_found counts the short list's).
   __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
                                              int& found, int& near_found) const {
-    const real r2 = distance2(self, o);
-    if (j == i || r2 >= radius2) return;
-    put(entries + i, pitch, capacity, i, j, found);
-    if (r2 < near_radius2) put(near_entries + i, pitch, near_capacity, i, j, near_found);
+    const int in = lists_of(i, self, j, o);
+    if (in & kInList) put(entries + i, pitch, capacity, i, j, found);
+    if (in & kInNearList) put(near_entries + i, pitch, near_capacity, i, j, near_found);
   }
   // Into a list whose k-th entry is first[k stride] (a block's staging in shared memory).
   __device__ __forceinline__ void to(Entry* first, int stride, int i, const Vec4& self, int j,
                                      const Vec4& o, int& found) const {
-    if (j == i || distance2(self, o) >= radius2) return;
-    put(first, stride, capacity, i, j, found);
+    if (lists_of(i, self, j, o) & kInList) put(first, stride, capacity, i, j, found);
+  }
+  // Which of i's lists candidate j (at o) belongs in: kInList, with kInNearList too where
+  // it is within the short list's radius; 0: neither.
+  static constexpr int kInList = 1, kInNearList = 2;
+  __device__ __forceinline__ int lists_of(int i, const Vec4& self, int j, const Vec4& o) const {
+    const real r2 = distance2(self, o);
+    if (j == i || r2 >= radius2) return 0;
+    return r2 < near_radius2 ? kInList | kInNearList : kInList;
+  }
+  // j as entry `slot` of i's list (or short list), if within its capacity.
+  __device__ __forceinline__ void put_at(int i, int slot, int j) const {
+    put(entries + i, pitch, capacity, i, j, slot);
+  }
+  __device__ __forceinline__ void put_near_at(int i, int slot, int j) const {
+    put(near_entries + i, pitch, near_capacity, i, j, slot);
   }
 
  private:
@@ -126,6 +139,75 @@ __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
   }
 }
 
+// The exclusive prefix sum of v over the kLanes lanes of this lane's group (lane: its
+// index there); total: the group's sum. Every lane of the warp calls it.
+template <int kLanes>
+__device__ __forceinline__ int group_exclusive_sum(int v, int lane, int& total) {
+  int inclusive = v;
+#pragma unroll
+  for (int d = 1; d < kLanes; d *= 2) {
+    const int below = __shfl_up_sync(0xffffffffu, inclusive, d, kLanes);
+    if (lane >= d) inclusive += below;
+  }
+  total = __shfl_sync(0xffffffffu, inclusive, kLanes - 1, kLanes);
+  return inclusive - v;
+}
+
+// kLanes lanes per particle (8 or 16), lane l walking rows l, l + kLanes, ... of the
+// particle's 9 (2D: 3): its candidates are tested kLanes-fold in parallel. The threads
+// builder walks all 27 buckets in one thread, so a case of a few ten thousand particles
+// keeps a few percent of the GPU's lanes busy. The lists keep the threads builder's
+// order: a row's hits go after those of the rows before it (a scan of the lanes'
+// counts). A lane keeps its row's first 64 candidates' verdicts as bits and writes those
+// hits without loading the candidates again; a longer row is walked again past them.
+template <class Entry, bool kNear, int kLanes>
+__global__ void build_list_by_rows_kernel(const Vec4* pos4, DeviceBuckets g,
+                                          ListAppend<Entry> append, int* count, int* near_count,
+                                          int* stats) {
+  using Append = ListAppend<Entry>;
+  const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
+  const int i = t / kLanes, lane = t % kLanes;
+  const bool exists = i < g.num_particles;
+  const int b = exists ? g.bucket_of_particle[i] : g.num_buckets;
+  const Vec4 self = exists ? pos4[i] : Vec4{};
+  const bool listed = b < g.num_buckets && append.lists(self);
+  const int rows = g.stencil / 3;
+  int found = 0, near_found = 0;  // the earlier passes' hits, alike on the group's lanes
+  for (int first_row = 0; first_row < 9; first_row += kLanes) {  // the same on every lane
+    const int r = first_row + lane;
+    int begin = 0, end = 0;
+    if (listed && r < rows) row_range(g, b, r, begin, end);
+    unsigned long long hit = 0, near_hit = 0;
+    int hits = 0, near_hits = 0;
+    for (int j = begin; j < end; ++j) {
+      const int in = append.lists_of(i, self, j, pos4[j]);
+      const unsigned long long bit = j - begin < 64 ? 1ull << (j - begin) : 0;
+      if (in & Append::kInList) ++hits, hit |= bit;
+      if (kNear && (in & Append::kInNearList)) ++near_hits, near_hit |= bit;
+    }
+    int row_hits = 0, near_row_hits = 0;
+    int slot = found + group_exclusive_sum<kLanes>(hits, lane, row_hits);
+    int near_slot = near_found;
+    if constexpr (kNear) near_slot += group_exclusive_sum<kLanes>(near_hits, lane, near_row_hits);
+    for (; hit != 0; hit &= hit - 1) append.put_at(i, slot++, begin + __ffsll(hit) - 1);
+    for (; near_hit != 0; near_hit &= near_hit - 1)
+      append.put_near_at(i, near_slot++, begin + __ffsll(near_hit) - 1);
+    for (int j = begin + 64; j < end; ++j) {  // past the bits
+      const int in = append.lists_of(i, self, j, pos4[j]);
+      if (in & Append::kInList) append.put_at(i, slot++, j);
+      if (kNear && (in & Append::kInNearList)) append.put_near_at(i, near_slot++, j);
+    }
+    found += row_hits;
+    near_found += near_row_hits;
+  }
+  if (exists && lane == 0) count[i] = found;
+  record_most(found, stats);
+  if constexpr (kNear) {
+    if (exists && lane == 0) near_count[i] = near_found;
+    record_most(near_found, stats + 2);
+  }
+}
+
 // The thread builder with each block's lists staged in shared memory (entry k of thread
 // t at staged[k blockDim + t]) and written out row by row afterwards: the walk's hits
 // come at different k on different threads, so storing them in place scatters one short
@@ -180,14 +262,30 @@ __global__ void build_list_by_tiles_kernel(const Vec4* pos4, DeviceBuckets g,
   record_most(most, stats);
 }
 
+constexpr int kRowLanes = 8;  // the rows builder's lanes per particle (16 was slower)
+
+template <class Entry, bool kNear>
+void launch_rows_builder(const Vec4* pos4, const DeviceBuckets& g, ListAppend<Entry> append,
+                         int* count, int* near_count, int* stats, cudaStream_t stream) {
+  const int blocks = int((std::size_t(g.num_particles) * kRowLanes + kBlock - 1) / kBlock);
+  build_list_by_rows_kernel<Entry, kNear, kRowLanes>
+      <<<blocks, kBlock, 0, stream>>>(pos4, g, append, count, near_count, stats);
+}
+
 template <class Entry>
 void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& g,
                     ListAppend<Entry> append, int* count, int* near_count, int* stats,
                     cudaStream_t stream) {
   const int n = g.num_particles;
-  if (append.near_entries != nullptr) {  // the short list: the threads builder's walk only
-    if (builder != ListBuilder::kThreads)
-      throw std::logic_error("neighbour list: a short list needs the threads builder");
+  const bool near = append.near_entries != nullptr;
+  const bool rows = builder == ListBuilder::kRows;
+  if (near && !rows && builder != ListBuilder::kThreads)
+    throw std::logic_error("neighbour list: a short list needs the threads or rows builder");
+  if (rows && near) {
+    launch_rows_builder<Entry, true>(pos4, g, append, count, near_count, stats, stream);
+  } else if (rows) {
+    launch_rows_builder<Entry, false>(pos4, g, append, count, nullptr, stats, stream);
+  } else if (near) {
     build_list_by_threads_kernel<Entry, true><<<(n + kBlock - 1) / kBlock, kBlock, 0, stream>>>(
         pos4, g, append, count, near_count, stats);
   } else if (builder == ListBuilder::kTiles) {
@@ -210,6 +308,20 @@ void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& 
 NeighbourList::NeighbourList() {
   MPS_CUDA_CHECK(cudaMallocHost(&h_stats_, kStats * sizeof(int)));
   stats_.resize(kStats);
+  int device = 0, sms = 0, threads_per_sm = 0;
+  MPS_CUDA_CHECK(cudaGetDevice(&device));
+  MPS_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
+  MPS_CUDA_CHECK(
+      cudaDeviceGetAttribute(&threads_per_sm, cudaDevAttrMaxThreadsPerMultiProcessor, device));
+  // On an H100 the two builders' times cross near 108k particles, 0.4 of its resident
+  // threads: interpolated between 19k (rows 42 us, threads 88 us) and 225k (313 against
+  // 254 us; profiling/RESULTS.md, fifteenth session).
+  few_particles_ = int(0.4 * double(sms) * double(threads_per_sm));
+}
+
+ListBuilder NeighbourList::builder_for(ListBuilder builder, int n) const {
+  if (builder != ListBuilder::kRowsWhenFew) return builder;
+  return n < few_particles_ ? ListBuilder::kRows : ListBuilder::kThreads;
 }
 
 NeighbourList::~NeighbourList() {
@@ -257,8 +369,8 @@ void NeighbourList::launch_as(const ParticleView& p, const DeviceBuckets& g, rea
                                  near ? near_.at<Entry>() : nullptr,
                                  near_.capacity,
                                  near_radius_ * near_radius_};
-  launch_builder(builder, p.pos4, g, append, list_.count.get(), near ? near_.count.get() : nullptr,
-                 stats_.get(), stream);
+  launch_builder(builder_for(builder, g.num_particles), p.pos4, g, append, list_.count.get(),
+                 near ? near_.count.get() : nullptr, stats_.get(), stream);
 }
 
 void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real radius,

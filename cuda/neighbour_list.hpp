@@ -39,7 +39,7 @@ class NeighbourList {
   bool complete(int n, cudaStream_t stream);
   static constexpr int kInitialCapacity = 64;
   static constexpr int kInitialNearCapacity = 32;
-  // A second, short list from the same walk (the threads builder's): each particle's
+  // A second, short list from the same walk (the threads or rows builders'): each particle's
   // entries within near_radius, in the list's order and form (0: none). The collision
   // reads it (EngineEntry::collision_list). Takes effect at the next prepare.
   void set_near_radius(real near_radius) { near_radius_ = near_radius; }
@@ -61,6 +61,8 @@ class NeighbourList {
   // The form asked for at the last build (compact() may have fallen back from it).
   bool asked_compact() const { return asked_compact_; }
   std::size_t bytes() const { return list_.bytes() + near_.bytes(); }
+  // The builder that builds for n particles (ListBuilder::kRowsWhenFew chooses by n).
+  ListBuilder builder_for(ListBuilder builder, int n) const;
 
  private:
   // One list's storage: a count per particle and up to `capacity` entries each, entry k of
@@ -95,6 +97,7 @@ class NeighbourList {
   int pitch_ = 0;
   real near_radius_ = 0;
   bool compact_ = false, asked_compact_ = false, dummies_ = true;
+  int few_particles_ = 0;  // fewer than this: kRowsWhenFew builds by rows
   DeviceBuffer<int> stats_;
   int* h_stats_ = nullptr;  // pinned
 };

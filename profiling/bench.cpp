@@ -232,15 +232,17 @@ void run_rebuild_parts(const Case& c, const Options& o, Report& r) {
   run_case.physics = physics_for(Backend::kCuda, {}, c.physics);  // the list engine's skin
   auto s = make_solver(Backend::kCuda, run_case, {});
   s->update_output_fields();
-  const char* builders[kListBuilders] = {"threads", "staged threads", "tiles"};
   const char* forms[2] = {"compact", "32-bit"};
   std::vector<Row> rows = {{"rebuild", "sort (bucket keys, CUB radix sort, ranges)", {}, 0},
                            {"rebuild", "gather by bucket (all fields)", {}, 0},
                            {"rebuild", "tile cut", {}, 0}};
-  for (const char* b : builders)
+  for (int b = 0; b < kListBuilders; ++b)
     for (const char* f : forms)
-      rows.push_back(
-          {"rebuild", std::string("list build, ") + b + " builder, " + f + " entries", {}, 0});
+      rows.push_back({"rebuild",
+                      std::string("list build, ") + list_builder_name(ListBuilder(b)) +
+                          " builder, " + f + " entries",
+                      {},
+                      0});
   const int every = std::max(1, o.steps / 20);
   for (int k = 0; k < o.steps; ++k) {
     s->step();
@@ -252,6 +254,14 @@ void run_rebuild_parts(const Case& c, const Options& o, Report& r) {
     for (std::size_t v = 0; v < rows.size(); ++v) rows[v].s.ms.push_back(parts[v]);
     r.rebuild_note = "list capacity " + std::to_string(t.list_capacity) +
                      (t.compact_fits ? "" : "; compact entries did not fit, built 32-bit");
+    std::string with_short_list;
+    for (int b = 0; b < kListBuilders; ++b)
+      if (t.short_list[b])
+        with_short_list +=
+            std::string(with_short_list.empty() ? "" : ", ") + list_builder_name(ListBuilder(b));
+    if (!with_short_list.empty())
+      r.rebuild_note += "; the collision's short list written too by the " + with_short_list +
+                        " builders (as the default engine's)";
   }
   r.rebuild_ms.clear();
   for (const Row& row : rows) r.rebuild_ms.push_back(row.s.mean());

@@ -42,6 +42,9 @@ struct RebuildTimes {
   double list_ms[kListBuilders][2] = {};
   bool compact_fits = true;  // the compact form held every offset (else it built 32-bit)
   int list_capacity = 0;     // entries per particle the lists were built with
+  // Whether the builder also wrote the collision's short list (as the solver's engine
+  // does where it has one; the staged and tile builders write none).
+  bool short_list[kListBuilders] = {};
 };
 RebuildTimes time_gpu_rebuild(Solver& solver, int reps);
 
@@ -54,6 +57,10 @@ struct GpuLists {
   std::vector<std::vector<std::int64_t>> neighbours;
   double radius = 0;
   bool compact = false;
+  // The collision's short list, where the solver has one and the builder writes it
+  // (near_radius 0: none).
+  std::vector<std::vector<std::int64_t>> near_neighbours;
+  double near_radius = 0;
 };
 GpuLists gpu_neighbour_lists(Solver& solver, ListBuilder builder, bool compact);
 

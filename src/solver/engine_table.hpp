@@ -23,10 +23,19 @@ enum class Engine {
 
 // How the list engine builds its lists after a sort (cuda/neighbour_list.cu): a thread
 // per particle over its 9 bucket rows, the same with each block's lists staged in shared
-// memory and written out row by row, or a block per bucket tile staged in shared memory.
-// All list the same neighbours in the same order.
-enum class ListBuilder { kThreads, kStagedThreads, kTiles };
-inline constexpr int kListBuilders = 3;
+// memory and written out row by row, a block per bucket tile staged in shared memory, 8
+// lanes per particle each walking its own rows, or the threads builder where the
+// particles fill the GPU and the rows builder where they are too few to (below 0.4 of
+// its resident threads: 108k particles on an H100; profiling/RESULTS.md, fifteenth
+// session). All list the same neighbours in the same order.
+enum class ListBuilder { kThreads, kStagedThreads, kTiles, kRows, kRowsWhenFew };
+inline constexpr int kListBuilders = 5;
+// "threads", "staged threads", ... (benchmarks and tests).
+inline const char* list_builder_name(ListBuilder b) {
+  constexpr const char* names[kListBuilders] = {"threads", "staged threads", "tiles", "rows x8",
+                                                "threads or rows x8 (by size)"};
+  return names[int(b)];
+}
 // The builder every list engine uses unless its entry names another.
 inline constexpr ListBuilder kDefaultListBuilder = ListBuilder::kThreads;
 
@@ -43,6 +52,8 @@ struct EngineEntry {
   // over the full 1 s dam break on an H100, 0.3 took 5.64 s against 7.32 s at 0.1
   // (3,742 rebuilds against 14,321; sweep 0.1-0.6 in profiling/RESULTS.md). With four
   // lanes a list, 0.2 took 5.07 s against 5.09 (0.25), 5.13-5.16 (0.3) and 5.57 (0.35).
+  // With the collision's short list (the default), 0.3 took 5.03-5.05 s against
+  // 5.25-5.35 (0.2), 4.99-5.05 (0.25) and 5.35 (0.35) (H100, fifteenth session).
   double bucket_skin;
   const char* summary;
   ListBuilder list_builder = kDefaultListBuilder;  // list engine: how its lists are built
@@ -103,9 +114,12 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.2,
      "list-lanes4, the least pressure found by the gradient pass's first walk", kDefaultListBuilder,
      true, 4},
-    {"list-lanes4-fusedmin-collision", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.2,
-     "list-lanes4-fusedmin, the collision over a short list of its own", kDefaultListBuilder, true,
-     4, false, true},
+    {"list-lanes4-fusedmin-collision", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.3,
+     "list-lanes4-fusedmin, the collision over a short list of its own", ListBuilder::kRowsWhenFew,
+     true, 4, false, true},
+    {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
+     false, 0.3, "list-lanes4-fusedmin-collision, its lists always built by a thread a particle",
+     ListBuilder::kThreads, true, 4, false, true},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density, viscosity, collision, least pressure, gradient by vectorised rows (others as opt1)"},
     {"simd-kept", Backend::kCpu, Engine::kSimd, 0, 0, false, false, 0.2,

@@ -110,11 +110,11 @@ BruteLists brute_force_lists(const ParticleSet& p, double radius, const StageCon
   return b;
 }
 
-// The GPU lists by id (lists.ids[k]'s list at its id).
-std::vector<std::vector<std::int64_t>> by_id(const bench::GpuLists& lists) {
+// The GPU lists by id (lists.ids[k]'s list at its id); near: the collision's short lists.
+std::vector<std::vector<std::int64_t>> by_id(const bench::GpuLists& lists, bool near = false) {
   std::vector<std::vector<std::int64_t>> out(lists.ids.size());
   for (std::size_t k = 0; k < lists.ids.size(); ++k)
-    out[std::size_t(lists.ids[k])] = lists.neighbours[k];
+    out[std::size_t(lists.ids[k])] = near ? lists.near_neighbours[k] : lists.neighbours[k];
   return out;
 }
 
@@ -144,19 +144,26 @@ void expect_matches_brute_force(const std::vector<std::vector<std::int64_t>>& gp
             << " neighbours per particle, " << wrong << " lists wrong\n";
 }
 
-// Both builders in both forms on one state: the same lists entry for entry (the same
-// walk), and brute force's set.
+// Every builder in both forms on one state: the same lists entry for entry (the same
+// walk), and brute force's set; the same for the collision's short lists of the builders
+// that write them, where the default engine has them (a case with the collision).
 void check_builders(const Case& c, const std::string& what) {
   auto gpu = make_solver(Backend::kCuda, c, {});
-  std::vector<std::vector<std::vector<std::int64_t>>> lists;  // [builder * 2 + form]
-  double radius = 0;
-  for (ListBuilder builder :
-       {ListBuilder::kThreads, ListBuilder::kStagedThreads, ListBuilder::kTiles})
+  std::vector<std::vector<std::vector<std::int64_t>>> lists, near_lists;  // [builder * 2 + form]
+  double radius = 0, near_radius = 0;
+  std::vector<std::string> names, near_names;
+  for (int builder = 0; builder < kListBuilders; ++builder)
     for (bool compact : {true, false}) {
-      const bench::GpuLists l = bench::gpu_neighbour_lists(*gpu, builder, compact);
+      const bench::GpuLists l = bench::gpu_neighbour_lists(*gpu, ListBuilder(builder), compact);
+      names.push_back(std::string(list_builder_name(ListBuilder(builder))) +
+                      (compact ? " compact" : " 32-bit"));
       EXPECT_EQ(l.compact, compact) << what << ": the offsets of this set fit 16 bits";
       radius = l.radius;
       lists.push_back(by_id(l));
+      if (l.near_radius == 0) continue;
+      near_radius = l.near_radius;
+      near_names.push_back(names.back());
+      near_lists.push_back(by_id(l, true));
     }
   // After the builds: their sorts marked any particle outside the grid inactive.
   const ParticleSet& p = gpu->host_particles();
@@ -165,23 +172,30 @@ void check_builders(const Case& c, const std::string& what) {
     if (p.type[where[id]] != kInactive) continue;
     EXPECT_TRUE(lists[0][id].empty()) << what << ": inactive particle id " << id << " lists";
   }
-  const char* names[] = {"threads compact", "threads 32-bit", "staged compact",
-                         "staged 32-bit",   "tiles compact",  "tiles 32-bit"};
   for (std::size_t v = 1; v < lists.size(); ++v)
     EXPECT_TRUE(lists[v] == lists[0])
         << what << ": " << names[v] << " lists differ from " << names[0];
   expect_matches_brute_force(lists[0],
                              brute_force_lists(p, radius, make_stage_constants(c.physics)),
                              what + ", threads compact");
+  if (!c.physics.collision) return;
+  // The threads builder and both rows builders, in both forms.
+  ASSERT_EQ(near_lists.size(), 6u) << what << ": builders that wrote the collision's short list";
+  for (std::size_t v = 1; v < near_lists.size(); ++v)
+    EXPECT_TRUE(near_lists[v] == near_lists[0])
+        << what << ": " << near_names[v] << " short lists differ from " << near_names[0];
+  expect_matches_brute_force(near_lists[0],
+                             brute_force_lists(p, near_radius, make_stage_constants(c.physics)),
+                             what + ", threads compact, the collision's short list");
 }
 
-TEST_F(GpuListBuild, ThreadAndTileBuildersListBruteForceNeighboursOnViolentDamBreaks) {
+TEST_F(GpuListBuild, EveryBuilderListsBruteForceNeighboursOnViolentDamBreaks) {
   // dambreak_2d: 5,000 of its 15,000 steps (t ~ 0.33 s); dambreak_small: 2,500 steps.
   check_builders(violent_case("dambreak_2d.toml", 5000), "dambreak_2d, step 5000");
   check_builders(violent_case("dambreak_small.toml", 2500), "dambreak_small, step 2500");
 }
 
-TEST_F(GpuListBuild, ThreadAndTileBuildersListBruteForceNeighboursOnCrowdedRandomSets) {
+TEST_F(GpuListBuild, EveryBuilderListsBruteForceNeighboursOnCrowdedRandomSets) {
   for (int dim : {2, 3}) {
     const auto seed = testing::fresh_seed();
     check_builders(crowded_random_case(dim, seed),
