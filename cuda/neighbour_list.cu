@@ -27,8 +27,10 @@ __device__ __forceinline__ void store(short* entry, int i, int j, int* too_far) 
 }
 
 // Appends candidate j of particle i (at self) to i's list when within the radius;
-// entries past the capacity are counted, not written. Both builders go through it, so
-// they list alike.
+// entries past the capacity are counted, not written. A list's count is kept within its
+// capacity (the largest count, in the build's statistics, tells that it is short), so
+// that no pass can read past the entries. Every builder goes through it, so they list
+// alike.
 template <class Entry>
 struct ListAppend {
   Entry* entries;
@@ -114,7 +116,7 @@ __device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBucke
   const Vec4 self = pos4[i];
   if (b < g.num_buckets && append.lists(self))
     for_each_candidate(g, b, [&](int j) { add(self, j, pos4[j], found); });
-  count[i] = found;
+  count[i] = min(found, append.capacity);
   return found;
 }
 
@@ -134,7 +136,7 @@ __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
                                   });
   record_most(found, stats);
   if constexpr (kNear) {
-    if (i < g.num_particles) near_count[i] = near_found;
+    if (i < g.num_particles) near_count[i] = min(near_found, append.near_capacity);
     record_most(near_found, stats + 2);
   }
 }
@@ -200,10 +202,10 @@ __global__ void build_list_by_rows_kernel(const Vec4* pos4, DeviceBuckets g,
     found += row_hits;
     near_found += near_row_hits;
   }
-  if (exists && lane == 0) count[i] = found;
+  if (exists && lane == 0) count[i] = min(found, append.capacity);
   record_most(found, stats);
   if constexpr (kNear) {
-    if (exists && lane == 0) near_count[i] = near_found;
+    if (exists && lane == 0) near_count[i] = min(near_found, append.near_capacity);
     record_most(near_found, stats + 2);
   }
 }
@@ -256,7 +258,7 @@ __global__ void build_list_by_tiles_kernel(const Vec4* pos4, DeviceBuckets g,
       },
       [&](int j, const Vec4& o) { append(self_index, self, j, o, found); },
       [&](int i) {
-        count[i] = found;
+        count[i] = min(found, append.capacity);
         most = max(most, found);
       });
   record_most(most, stats);

@@ -307,7 +307,7 @@ void add_search_share(const Options& o, Report& r) {
     // The list pass with the other builders (the same pass, another build).
     if (v->engine != "list" || v->block != 128) continue;
     for (const EngineEntry& e : kEngines)
-      if (e.backend == Backend::kCuda && e.engine == Engine::kList &&
+      if (e.backend == Backend::kCuda && e.engine == Engine::kList && e.list_lanes == 1 &&
           e.list_builder != kDefaultListBuilder)
         add(row, e, std::string("GPU ") + e.name + " (list pass, " + e.summary + "): 128");
   }
