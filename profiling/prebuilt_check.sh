@@ -23,6 +23,7 @@
 #          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
 #          MPI_OLD (the same for the MPI runs: an earlier MPI build's slots path),
 #          MPI_LONG_RANKS, MPI_LONG_STEPS (longer MPI runs, slots path: ranks, steps),
+#          MPI_MPS (1: the MPI runs on the slots path under the CUDA MPS daemon too),
 #          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T (obstacle3d at these spacings: the
 #          largest runs), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
 #          out, of: tests tts skins profile bench sanitize wavemaker)
@@ -53,11 +54,19 @@ if [ "${MPI:-0}" = 1 ]; then
   done
   el mpi_tests
   # MPI_OLD: a folder with an earlier MPI build's mpsflow, its slots path run beside ("old").
+  # MPI_MPS=1: the runs again with the ranks' kernels side by side under the CUDA MPS
+  # daemon (user space; started and stopped here), "mps" in the halo column.
+  if [ "${MPI_MPS:-0}" = 1 ] && command -v nvidia-cuda-mps-control > /dev/null; then
+    export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
+    mkdir -p "$CUDA_MPS_PIPE_DIRECTORY" "$CUDA_MPS_LOG_DIRECTORY"
+    mpi+=(-x CUDA_MPS_PIPE_DIRECTORY -x CUDA_MPS_LOG_DIRECTORY)
+  fi
   for r in ${MPI_RUN_RANKS:-1 2 4}; do
-    for h in slots state ${MPI_OLD:+old}; do
+    for h in slots state ${MPI_OLD:+old} ${CUDA_MPS_PIPE_DIRECTORY:+mps}; do
       [ $r = 1 ] && [ $h != slots ] && continue
       bin=$B/mpsflow halo=$h
       [ $h = old ] && bin=$MPI_OLD/mpsflow halo=slots
+      [ $h = mps ] && { halo=slots; nvidia-cuda-mps-control -d; }
       s0=$EPOCHREALTIME
       timeout 40 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$bin" run cases/dambreak.toml \
         --backend cuda --steps 300 --out /tmp/mpi_${r}_$h --overwrite --quiet \
@@ -69,6 +78,7 @@ if [ "${MPI:-0}" = 1 ]; then
         "$(grep -E '^halo ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
         "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
         "$(grep -E '^parts' /tmp/mpi_${r}_$h/run.log | grep -o 'halo [a-z]*:[^)]*')" | tee -a "$OUT/mpi_runs.txt"
+      [ $h = mps ] && { echo quit | nvidia-cuda-mps-control; sleep 1; }
     done
   done
   for r in ${MPI_LONG_RANKS:-}; do  # past the calm start: the violent phase rebuilds often
