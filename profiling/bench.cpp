@@ -13,6 +13,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <iterator>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -159,11 +160,23 @@ struct GpuVariant {
 
 // Every CUDA engine of the engine table at its default block size, and the block sizes
 // the paper and the last rounds compared for opt 2, warp and list.
+// A list engine that differs from an earlier one of the table only in its builder has
+// the same passes: timed once, under the earlier one's name.
+bool passes_timed_before(std::size_t k) {
+  const EngineEntry& e = kEngines[k];
+  const auto same_passes = [&](const EngineEntry& f) {
+    return f.backend == e.backend && f.engine == e.engine && f.list_batch == e.list_batch &&
+           f.list_compact == e.list_compact && f.list_lanes == e.list_lanes &&
+           f.least_pressure_first == e.least_pressure_first && f.collision_list == e.collision_list;
+  };
+  return e.engine == Engine::kList && std::any_of(kEngines, kEngines + k, same_passes);
+}
+
 std::vector<GpuVariant> gpu_variants() {
   std::vector<GpuVariant> v;
-  for (const EngineEntry& e : kEngines) {
-    // A list engine differing only in its builder has the same passes.
-    if (e.backend != Backend::kCuda || e.list_builder != kDefaultListBuilder) continue;
+  for (std::size_t k = 0; k < std::size(kEngines); ++k) {
+    const EngineEntry& e = kEngines[k];
+    if (e.backend != Backend::kCuda || passes_timed_before(k)) continue;
     std::vector<int> blocks = {e.default_block};
     if (e.engine == Engine::kOpt2) blocks = {16, 32, 64, 128};
     if (e.engine == Engine::kWarp) blocks = {64, 128, 256};

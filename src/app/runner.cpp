@@ -9,6 +9,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -330,6 +331,19 @@ std::string local_time() {
 std::string device_text(Backend backend) {
   if (backend == Backend::kCuda) return cuda_device_description();
   return "cpu, " + std::to_string(std::thread::hardware_concurrency()) + " hardware threads";
+}
+
+// Ranks of this node beyond its GPUs share them (the CUDA backend takes them round
+// robin). Their kernels run side by side only under the CUDA MPS daemon; without it the
+// GPU is time-shared, 2.6-3.9x slower a step at 2 and 4 ranks on an H100 (docs/scaling.md).
+std::string gpu_sharing_text(Backend backend) {
+  const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
+  const int devices = backend == Backend::kCuda ? cuda_device_count() : 0;
+  if (local == nullptr || devices == 0 || std::atoi(local) <= devices) return "";
+  return "gpus      " + std::string(local) + " ranks on this node share its " +
+         std::to_string(devices) +
+         " GPU(s); their kernels run side by side only under the CUDA MPS daemon "
+         "(nvidia-cuda-mps-control -d before mpirun; docs/scaling.md)\n";
 }
 
 int omp_threads() {
@@ -878,9 +892,10 @@ int run_case(const RunOptions& opt, World& w) {
                if (c.run.parallel_hdf5) share = w.file_share();
              })))
     return 2;
-  const std::string head =
-      run_summary(c, in.particles, s) + ranks_text(w, c.run, part->describe(s)) +
-      output_path_text(w, share != nullptr) + "backend   " + s.backend_name() + "\n";
+  const std::string head = run_summary(c, in.particles, s) +
+                           ranks_text(w, c.run, part->describe(s)) +
+                           output_path_text(w, share != nullptr) + "backend   " + s.backend_name() +
+                           "\n" + gpu_sharing_text(backend);
   if (w.root()) {
     if (!opt.quiet) std::cout << head << std::flush;
     write_log_head(out, in.restart,
