@@ -141,6 +141,8 @@ __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
   }
 }
 
+constexpr int kRowLanes = 8;  // the rows builder's lanes per particle (16 was slower)
+
 // The exclusive prefix sum of v over the kLanes lanes of this lane's group (lane: its
 // index there); total: the group's sum. Every lane of the warp calls it.
 template <int kLanes>
@@ -155,7 +157,7 @@ __device__ __forceinline__ int group_exclusive_sum(int v, int lane, int& total) 
   return inclusive - v;
 }
 
-// kLanes lanes per particle (8 or 16), lane l walking rows l, l + kLanes, ... of the
+// kLanes lanes per particle (kRowLanes), lane l walking rows l, l + kLanes, ... of the
 // particle's 9 (2D: 3): its candidates are tested kLanes-fold in parallel. The threads
 // builder walks all 27 buckets in one thread, so a case of a few ten thousand particles
 // keeps a few percent of the GPU's lanes busy. The lists keep the threads builder's
@@ -263,8 +265,6 @@ __global__ void build_list_by_tiles_kernel(const Vec4* pos4, DeviceBuckets g,
       });
   record_most(most, stats);
 }
-
-constexpr int kRowLanes = 8;  // the rows builder's lanes per particle (16 was slower)
 
 template <class Entry, bool kNear>
 void launch_rows_builder(const Vec4* pos4, const DeviceBuckets& g, ListAppend<Entry> append,
