@@ -9,6 +9,7 @@
 # whose data are probes: the surge front and the P1 pressure), for each option set in
 # VALIDATE_SETS (";"-separated, each a space-separated --set list; "default" for none),
 # with their probes.csv and run.log packed into $OUT/validation.tar.gz for --reuse here.
+# mpi: MPS=1 runs the ranks under the CUDA MPS daemon (started and stopped here).
 #   usage: profiling/gpu_check.sh [all|build|baseline|test|validate|tts|mpi|sanitize|bench|scale|ncu]...
 #   (default: all, every step)
 set -uo pipefail
@@ -58,7 +59,9 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
     run env BUILDS="${BUILDS:-$BUILD}" profiling/time_to_solution.sh "${TTS_REPEATS:-1}"
   fi
   if want mpi; then
-    # The MPI hooks over the CUDA backend: 2 ranks on one GPU against 1 rank.
+    # The MPI hooks over the CUDA backend: 2 ranks on one GPU against 1 rank. MPS=1: under
+    # the CUDA MPS daemon, so that the ranks' kernels run side by side (docs/scaling.md).
+    [ "${MPS:-0}" = 1 ] && run nvidia-cuda-mps-control -d
     for ranks in 1 2; do
       run mpirun --oversubscribe --allow-run-as-root -n $ranks "$BUILD/mpsflow" run \
         cases/dambreak_small.toml --backend cuda --steps 300 --out "$BUILD/mpi_$ranks" \
@@ -67,6 +70,7 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
     run python3 tools/compare_snapshots.py "$BUILD/mpi_1/snap_000001.h5" \
       "$BUILD/mpi_2/snap_000001.h5" --l0 0.01
     tail -n 12 "$BUILD/mpi_2/run.log"
+    [ "${MPS:-0}" = 1 ] && { echo quit | nvidia-cuda-mps-control; }
   fi
   if want bench; then
     run "$BUILD/profiling/mpsflow-bench" cases/dambreak.toml --steps 200 --cpu-steps ${CPU_STEPS:-200} \
@@ -76,11 +80,15 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
     for tool in memcheck racecheck; do
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/tests/mps_tests_gpu" \
         --gtest_filter='CudaTest.CrowdedBuckets*'
-      for engine in thread list tile list-staged list-fusedmin; do
+      for engine in thread list tile list-staged list-fusedmin list-lanes4-fusedmin-collision; do
         run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
           cases/dambreak_2d.toml --backend cuda --engine $engine --steps 20 \
           --out "$BUILD/san_$tool" --overwrite --quiet
       done
+      # The default in 3D with few particles: its lists built by rows.
+      run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
+        cases/textbook_dambreak.toml --backend cuda --steps 8 --out "$BUILD/san_$tool" \
+        --overwrite --quiet
     done
   fi
   if want scale; then
