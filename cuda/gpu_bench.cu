@@ -137,11 +137,6 @@ double mean_ms(cudaStream_t stream, int reps, Fn&& fn) {
   return double(ms) / std::max(reps, 1);
 }
 
-// The builders that also write the collision's short list (cuda/neighbour_list.cu).
-bool writes_short_list(ListBuilder builder) {
-  return builder != ListBuilder::kStagedThreads && builder != ListBuilder::kTiles;
-}
-
 // A neighbour search of its own on the solver's current particles, gathering into the
 // spare ping-pong side: a rebuild's parts as the solver runs them, leaving the solver's
 // sort, tiles and list alone. Only the keys kernel writes the solver's particles: it

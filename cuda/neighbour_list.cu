@@ -281,7 +281,7 @@ void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& 
   const int n = g.num_particles;
   const bool near = append.near_entries != nullptr;
   const bool rows = builder == ListBuilder::kRows;
-  if (near && !rows && builder != ListBuilder::kThreads)
+  if (near && !writes_short_list(builder))
     throw std::logic_error("neighbour list: a short list needs the threads or rows builder");
   if (rows && near) {
     launch_rows_builder<Entry, true>(pos4, g, append, count, near_count, stats, stream);

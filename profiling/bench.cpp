@@ -160,16 +160,18 @@ struct GpuVariant {
 
 // Every CUDA engine of the engine table at its default block size, and the block sizes
 // the paper and the last rounds compared for opt 2, warp and list.
-// A list engine that differs from an earlier one of the table only in its builder has
-// the same passes: timed once, under the earlier one's name.
+// List engines that differ only in their builder have the same passes.
+bool same_list_passes(const EngineEntry& e, const EngineEntry& f) {
+  return e.backend == f.backend && e.engine == Engine::kList && f.engine == Engine::kList &&
+         e.list_batch == f.list_batch && e.list_compact == f.list_compact &&
+         e.list_lanes == f.list_lanes && e.least_pressure_first == f.least_pressure_first &&
+         e.collision_list == f.collision_list;
+}
+
+// Passes timed once, under the name of the table's first engine with them.
 bool passes_timed_before(std::size_t k) {
-  const EngineEntry& e = kEngines[k];
-  const auto same_passes = [&](const EngineEntry& f) {
-    return f.backend == e.backend && f.engine == e.engine && f.list_batch == e.list_batch &&
-           f.list_compact == e.list_compact && f.list_lanes == e.list_lanes &&
-           f.least_pressure_first == e.least_pressure_first && f.collision_list == e.collision_list;
-  };
-  return e.engine == Engine::kList && std::any_of(kEngines, kEngines + k, same_passes);
+  return std::any_of(kEngines, kEngines + k,
+                     [&](const EngineEntry& f) { return same_list_passes(kEngines[k], f); });
 }
 
 std::vector<GpuVariant> gpu_variants() {
@@ -316,13 +318,15 @@ void add_search_share(const Options& o, Report& r) {
     const auto v = std::find_if(kGpuVariants.begin(), kGpuVariants.end(),
                                 [&](const GpuVariant& g) { return g.label == row.variant; });
     if (row.group != "density" || v == kGpuVariants.end()) continue;
-    add(row, find_engine(Backend::kCuda, v->engine), row.variant);
-    // The list pass with the other builders (the same pass, another build).
-    if (v->engine != "list" || v->block != 128) continue;
+    const EngineEntry& timed = find_engine(Backend::kCuda, v->engine);
+    add(row, timed, row.variant);
+    // The same passes with the other builders (another build), at the default block.
+    if (v->block != timed.default_block) continue;
     for (const EngineEntry& e : kEngines)
-      if (e.backend == Backend::kCuda && e.engine == Engine::kList && e.list_lanes == 1 &&
-          e.list_builder != kDefaultListBuilder)
-        add(row, e, std::string("GPU ") + e.name + " (list pass, " + e.summary + "): 128");
+      if (&e != &timed && same_list_passes(e, timed))
+        add(row, e,
+            "GPU " + std::string(e.name) + " (" + timed.name + "'s passes, " + e.summary +
+                "): " + std::to_string(v->block));
   }
   r.rows.insert(r.rows.end(), rows.begin(), rows.end());
 }

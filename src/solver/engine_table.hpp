@@ -36,6 +36,11 @@ inline const char* list_builder_name(ListBuilder b) {
                                                 "threads or rows x8 (by size)"};
   return names[int(b)];
 }
+// Whether the builder also writes the collision's short list (the walks of the staged and
+// tile builders write none).
+inline bool writes_short_list(ListBuilder b) {
+  return b != ListBuilder::kStagedThreads && b != ListBuilder::kTiles;
+}
 // The builder every list engine uses unless its entry names another.
 inline constexpr ListBuilder kDefaultListBuilder = ListBuilder::kThreads;
 

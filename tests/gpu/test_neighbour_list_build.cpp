@@ -144,49 +144,57 @@ void expect_matches_brute_force(const std::vector<std::vector<std::int64_t>>& gp
             << " neighbours per particle, " << wrong << " lists wrong\n";
 }
 
-// Every builder in both forms on one state: the same lists entry for entry (the same
-// walk), and brute force's set; the same for the collision's short lists of the builders
-// that write them, where the default engine has them (a case with the collision).
+// Several builds' lists of one state (by id, as by_id gives them), named, and the radius
+// they list within.
+struct Builds {
+  std::vector<std::vector<std::vector<std::int64_t>>> lists;
+  std::vector<std::string> names;
+  double radius = 0;
+};
+
+// Every build lists as the first, entry for entry (the same walk), and the first holds
+// brute force's set.
+void expect_alike_and_brute_force(const Builds& b, const ParticleSet& p, const StageConstants& k,
+                                  const std::string& what) {
+  for (std::size_t v = 1; v < b.lists.size(); ++v)
+    EXPECT_TRUE(b.lists[v] == b.lists[0])
+        << what << ": " << b.names[v] << " differs from " << b.names[0];
+  expect_matches_brute_force(b.lists[0], brute_force_lists(p, b.radius, k),
+                             what + ", " + b.names[0]);
+}
+
+// Every builder in both forms on one state, its lists and, for the builders that write
+// them where the default engine has them (a case with the collision), its short lists.
 void check_builders(const Case& c, const std::string& what) {
   auto gpu = make_solver(Backend::kCuda, c, {});
-  std::vector<std::vector<std::vector<std::int64_t>>> lists, near_lists;  // [builder * 2 + form]
-  double radius = 0, near_radius = 0;
-  std::vector<std::string> names, near_names;
+  Builds all, near;
   for (int builder = 0; builder < kListBuilders; ++builder)
     for (bool compact : {true, false}) {
       const bench::GpuLists l = bench::gpu_neighbour_lists(*gpu, ListBuilder(builder), compact);
-      names.push_back(std::string(list_builder_name(ListBuilder(builder))) +
-                      (compact ? " compact" : " 32-bit"));
+      const std::string name =
+          std::string(list_builder_name(ListBuilder(builder))) + (compact ? " compact" : " 32-bit");
       EXPECT_EQ(l.compact, compact) << what << ": the offsets of this set fit 16 bits";
-      radius = l.radius;
-      lists.push_back(by_id(l));
+      all.lists.push_back(by_id(l));
+      all.names.push_back(name);
+      all.radius = l.radius;
       if (l.near_radius == 0) continue;
-      near_radius = l.near_radius;
-      near_names.push_back(names.back());
-      near_lists.push_back(by_id(l, true));
+      near.lists.push_back(by_id(l, true));
+      near.names.push_back(name);
+      near.radius = l.near_radius;
     }
   // After the builds: their sorts marked any particle outside the grid inactive.
   const ParticleSet& p = gpu->host_particles();
   const std::vector<std::size_t> where = index_by_id(p);
-  for (std::size_t id = 0; id < lists[0].size(); ++id) {
+  for (std::size_t id = 0; id < all.lists[0].size(); ++id) {
     if (p.type[where[id]] != kInactive) continue;
-    EXPECT_TRUE(lists[0][id].empty()) << what << ": inactive particle id " << id << " lists";
+    EXPECT_TRUE(all.lists[0][id].empty()) << what << ": inactive particle id " << id << " lists";
   }
-  for (std::size_t v = 1; v < lists.size(); ++v)
-    EXPECT_TRUE(lists[v] == lists[0])
-        << what << ": " << names[v] << " lists differ from " << names[0];
-  expect_matches_brute_force(lists[0],
-                             brute_force_lists(p, radius, make_stage_constants(c.physics)),
-                             what + ", threads compact");
+  const StageConstants k = make_stage_constants(c.physics);
+  expect_alike_and_brute_force(all, p, k, what);
   if (!c.physics.collision) return;
   // The threads builder and both rows builders, in both forms.
-  ASSERT_EQ(near_lists.size(), 6u) << what << ": builders that wrote the collision's short list";
-  for (std::size_t v = 1; v < near_lists.size(); ++v)
-    EXPECT_TRUE(near_lists[v] == near_lists[0])
-        << what << ": " << near_names[v] << " short lists differ from " << near_names[0];
-  expect_matches_brute_force(near_lists[0],
-                             brute_force_lists(p, near_radius, make_stage_constants(c.physics)),
-                             what + ", threads compact, the collision's short list");
+  ASSERT_EQ(near.lists.size(), 6u) << what << ": builders that wrote the collision's short list";
+  expect_alike_and_brute_force(near, p, k, what + ", the collision's short list");
 }
 
 TEST_F(GpuListBuild, EveryBuilderListsBruteForceNeighboursOnViolentDamBreaks) {
