@@ -100,6 +100,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
       collision_(context.params.collision),
       cfg_(engine_config(options)),
       use_graphs_(options.cuda_graphs),
+      steps_on_gpu_(options.steps_on_gpu),
       host_(std::move(particles)),
       search_(context.grid, context.params.bucket_skin, nullptr) {
   std::size_t free_bytes = 0, total_bytes = 0;
@@ -123,8 +124,9 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   MPS_CUDA_CHECK(cudaMemsetAsync(zero_dt_d_.get(), 0, sizeof(double), stream_));
   moving_d_.resize(1);
   MPS_CUDA_CHECK(cudaMemsetAsync(moving_d_.get(), 0, sizeof(RigidSteps), stream_));  // none yet
-  reductions_d_.resize(4);
-  MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0, 4 * sizeof(unsigned int), stream_));
+  reductions_d_.resize(StepReductions::kWords);
+  MPS_CUDA_CHECK(cudaMemsetAsync(reductions_d_.get(), 0,
+                                 StepReductions::kWords * sizeof(unsigned int), stream_));
   timer_.enable(options.profile_stages);
   search_.list().set_lists_dummies(needs_neighbours(kDummy, k_));
   set_engine(cfg_);  // the engine's lists
@@ -149,6 +151,7 @@ std::string CudaBackend::name() const {
 void CudaBackend::set_options(const SolverOptions& options) {
   set_engine(engine_config(options));
   use_graphs_ = options.cuda_graphs;
+  steps_on_gpu_ = options.steps_on_gpu;
   timer_.enable(options.profile_stages);
 }
 
@@ -216,6 +219,7 @@ StageArgs CudaBackend::args() {
 }
 
 void CudaBackend::upload_dt(double dt) {
+  if (dt_on_device_) return;  // the step loop's last kernel wrote it
   *h_dt_ = dt;  // the previous copy finished: max_fluid_speed() synchronised the stream
   dt_d_.upload(h_dt_, 1, stream_);
 }
@@ -306,11 +310,8 @@ void CudaBackend::plan_next_step(double dt, real max_speed) {
   search_.plan(max_displacement_, double(max_speed), dt);
 }
 
-// The MPI hooks run host code between stages, so with hooks the stages launch one by one.
-void CudaBackend::run_stages(const std::function<void()>& stages, double dt, bool replayable) {
-  if (!use_graphs_ || !replayable) return stages();
-  ensure_list();  // builds synchronise, which a capture may not
-  StageGraph::Key key{arrays_[current_].position.get(),
+StageGraph::Key CudaBackend::stages_key(int side) {
+  StageGraph::Key key{arrays_[side].position.get(),
                       search_.list().entries(),
                       n(),
                       cfg_.block_size,
@@ -320,8 +321,81 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
                       search_.layout()};
   key.near_list = search_.list().near_entries();
   key.near_capacity = search_.list().near_capacity();
-  *h_dt_ = dt;  // the graph's first node copies it to the device
-  graphs_[current_].launch(key, stream_, timer_, stages);
+  return key;
+}
+
+// The MPI hooks run host code between stages, so with hooks the stages launch one by one.
+void CudaBackend::run_stages(const std::function<void()>& stages, double dt, bool replayable) {
+  if (!use_graphs_ || !replayable) return stages();
+  ensure_list();  // builds synchronise, which a capture may not
+  *h_dt_ = dt;    // the graph's first node copies it to the device
+  graphs_[current_].launch(stages_key(current_), stream_, timer_, stages);
+}
+
+// Stage events cannot be nodes of a loop's body, so timed stages step from the host.
+bool CudaBackend::runs_steps() const {
+  static const bool supported = StepLoop::supported();
+  return use_graphs_ && steps_on_gpu_ && !timer_.enabled() && supported;
+}
+
+// The loop stops where a rebuild is due; the next launch rebuilds first (StepLoop).
+StepsRun CudaBackend::run_steps(const StepRun& run, const std::function<void()>& stages) {
+  if (!(run.budget > 0 && run.time < run.until)) return {0, run.time, run.dt, real(0)};
+  // A rebuild due now runs from the host: the first one gives the captured stages the
+  // positions of a sort (the rebuild check's reference), which they bake in.
+  sort_by_bucket();
+  StepLoopState s;
+  s.until = run.until;
+  s.fault_speed = run.fault_speed;
+  s.budget = run.budget;
+  s.limits = run.limits;
+  s.skin = search_.skin();
+  s.keeps_order = keeps_order(cfg_);
+  s.totals = reductions_d_.get() + 4;
+  s.step_dt = dt_d_.get();
+  s.time = run.time;
+  s.dt = run.dt;
+  *h_dt_ = run.dt;
+  dt_d_.upload(h_dt_, 1, stream_);
+  // Captured for the side given, as the host's launches would run there.
+  const int side_now = current_;
+  const auto on_side = [&](int side, const std::function<void()>& launches) {
+    current_ = side;
+    dt_on_device_ = true;
+    try {
+      launches();
+    } catch (...) {
+      current_ = side_now;
+      dt_on_device_ = false;
+      throw;
+    }
+    current_ = side_now;
+    dt_on_device_ = false;
+  };
+  StepLoop::Launches launches;
+  launches.rebuild = [&](int from) {
+    search_.launch_rebuild(arrays_[from], arrays_[1 - from], n(), cfg_, stream_);
+  };
+  launches.stages = [&](int side) { on_side(side, stages); };
+  for (bool rebuild = false;;) {
+    const int from = current_;
+    s.side = from;
+    if (rebuild) search_.prepare_rebuild(n(), cfg_);
+    if (cfg_.engine == Engine::kList) s.fit = search_.list().fit();  // grown where it was short
+    StepLoop::Key key{stages_key(rebuild ? 1 - from : from),
+                      rebuild ? search_.rebuild_key(arrays_[from], n(), cfg_) : StageGraph::Key{}};
+    loop_.run(s, rebuild, key, stream_, launches);
+    current_ = s.side;
+    if (rebuild)
+      search_.rebuilt_on_device(s.list_short != 0, arrays_[current_], n(), cfg_, stream_);
+    s.list_short = 0;
+    rebuild = s.due != 0;
+    if (s.fault || s.steps >= s.budget || !(s.time < s.until)) break;
+  }
+  if (s.due) search_.request_rebuild();
+  active_ = long(host_.size()) - long(s.inactive);
+  max_displacement_ = s.displacement;
+  return {long(s.steps), s.time, s.dt, s.speed};
 }
 
 void CudaBackend::neighbour_pass(Stage stage) {

@@ -14,6 +14,7 @@
 #include "solver/step_backend.hpp"
 #include "stage_graph.hpp"
 #include "stages.hpp"
+#include "step_loop.hpp"
 
 namespace mps::cuda {
 
@@ -45,6 +46,10 @@ class CudaBackend final : public StepBackend {
   long rebuild_count() const override { return search_.sort_count(); }
 
   void run_stages(const std::function<void()>& stages, double dt, bool replayable) override;
+  // Several steps in one graph launch (step_loop.hpp): with graphs on, no stage events,
+  // and SolverOptions::steps_on_gpu.
+  bool runs_steps() const override;
+  StepsRun run_steps(const StepRun& run, const std::function<void()>& stages) override;
   void stage_begin(Stage s) override { timer_.begin(s, stream_); }
   void stage_end(Stage s) override { timer_.end(s, stream_); }
   const std::array<double, kNumStages>& stage_seconds() override { return timer_.seconds(); }
@@ -82,6 +87,7 @@ class CudaBackend final : public StepBackend {
   // side the next sort gathers into (free until then).
   const BucketGrid& grid() const { return grid_; }
   const NeighbourSearch& search() const { return search_; }
+  NeighbourSearch& search() { return search_; }
   DeviceParticles& device_particles() { return arrays_[current_]; }
   DeviceParticles& spare_particles() { return arrays_[1 - current_]; }
 
@@ -90,6 +96,8 @@ class CudaBackend final : public StepBackend {
   void keep_only(int kept);
   void particles_resized(std::size_t n);
   void upload_dt(double dt);
+  // What the stages captured on `side` of the ping-pong depend on.
+  StageGraph::Key stages_key(int side);
   StageArgs args();
   ParticleView device_view();
   int n() const { return int(host_.size()); }
@@ -105,7 +113,9 @@ class CudaBackend final : public StepBackend {
   cudaStream_t stream_ = nullptr;
   EngineConfig cfg_;
   bool use_graphs_ = true;
-  ParticleSet host_;  // staging for downloads and the decomposition's hooks
+  bool steps_on_gpu_ = true;   // SolverOptions::steps_on_gpu
+  bool dt_on_device_ = false;  // capturing for the step loop, which sets dt on the device
+  ParticleSet host_;           // staging for downloads and the decomposition's hooks
   std::vector<Vec3> host_accel_;
   std::vector<real> host_min_pressure_;
   DeviceParticles arrays_[2];  // ping-pong: the sort gathers from one into the other
@@ -140,6 +150,7 @@ class CudaBackend final : public StepBackend {
   StageGraph graphs_[2];          // the stages, one per ping-pong side
   StageGraph rebuild_graphs_[2];  // the rebuild from each side into the other
   OutputStaging output_;          // snapshots' copies on a side stream
+  StepLoop loop_;                 // several steps a launch
 };
 
 }  // namespace mps::cuda

@@ -115,6 +115,14 @@ long gpu_sort_count(Solver& solver) {
   return cuda_backend_of(solver).sort_count();
 }
 
+int gpu_list_capacity(Solver& solver) {
+  return cuda_backend_of(solver).search().list().capacity();
+}
+
+void set_gpu_list_capacity(Solver& solver, int capacity) {
+  cuda_backend_of(solver).search().list().set_capacity(capacity);
+}
+
 namespace {
 
 // Mean milliseconds of fn on the stream over reps calls enqueued back to back (after two

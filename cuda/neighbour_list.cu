@@ -12,9 +12,7 @@ constexpr int kBlock = 128;
 // Shared memory a block may take without opting in (the staged builder's limit): 128
 // threads x 128 16-bit entries = 32 KiB fits, the 32-bit form at that capacity does not.
 constexpr std::size_t kStagingLimit = 48 * 1024;
-// The build's statistics: the largest count, whether a compact offset overflowed, the
-// short list's largest count.
-constexpr int kStats = 3;
+constexpr int kStats = ListFit::kStats;
 
 __device__ __forceinline__ void store(int* entry, int, int j, int*) {
   *entry = j;
@@ -384,16 +382,20 @@ void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real r
     launch_as<short>(p, g, radius, builder, stream);
   else
     launch_as<int>(p, g, radius, builder, stream);
-  stats_.download(h_stats_, kStats, stream);
+}
+
+ListFit NeighbourList::fit() const {
+  return {stats_.get(), list_.capacity, near_capacity(), compact_};
 }
 
 bool NeighbourList::complete(int n, cudaStream_t stream) {
   if (n == 0) return true;
+  stats_.download(h_stats_, kStats, stream);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream));
+  if (ListFit::fits(h_stats_, list_.capacity, near_capacity(), compact_)) return true;
   const bool too_far = compact_ && h_stats_[1] != 0;
   const bool short_of = h_stats_[0] > list_.capacity;
   const bool near_short_of = near_radius_ > 0 && h_stats_[2] > near_.capacity;
-  if (!short_of && !too_far && !near_short_of) return true;
   if (too_far) compact_ = false;  // this set's neighbours lie too far apart in memory
   const auto grown = [](int most) { return (most * 5 / 4 + 31) / 32 * 32; };  // headroom
   if (short_of) list_.capacity = grown(h_stats_[0]);

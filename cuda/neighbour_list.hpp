@@ -15,6 +15,20 @@
 
 namespace mps::cuda {
 
+// Whether a build's lists are whole, from its statistics (the largest counts and the
+// compact form's overflow flag): read by the host after a build and by the GPU's step
+// loop after a rebuild inside it.
+struct ListFit {
+  static constexpr int kStats = 3;      // largest count, compact overflow, short list's largest
+  const int* stats = nullptr;           // device
+  int capacity = 0, near_capacity = 0;  // near_capacity 0: no short list
+  bool compact = false;
+  MPS_HD static bool fits(const int* s, int capacity, int near_capacity, bool compact) {
+    return s[0] <= capacity && !(compact && s[1] != 0) &&
+           !(near_capacity > 0 && s[2] > near_capacity);
+  }
+};
+
 class NeighbourList {
  public:
   NeighbourList();
@@ -37,6 +51,8 @@ class NeighbourList {
   void launch(const ParticleView& p, const DeviceBuckets& g, real radius, ListBuilder builder,
               cudaStream_t stream);
   bool complete(int n, cudaStream_t stream);
+  // The last launch's statistics on the device, with what they are checked against.
+  ListFit fit() const;
   static constexpr int kInitialCapacity = 64;
   static constexpr int kInitialNearCapacity = 32;
   // A second, short list from the same walk (the threads or rows builders'): each particle's
@@ -56,6 +72,8 @@ class NeighbourList {
   const void* entries() const { return list_.data(compact_); }
   const void* near_entries() const { return near_.data(compact_); }
   int capacity() const { return list_.capacity; }
+  // For tests: the next prepare allocates this many entries a particle.
+  void set_capacity(int capacity) { list_.capacity = capacity; }
   int near_capacity() const { return near_radius_ > 0 ? near_.capacity : 0; }
   bool compact() const { return compact_; }
   // The form asked for at the last build (compact() may have fallen back from it).

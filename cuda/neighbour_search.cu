@@ -2,6 +2,8 @@
 
 #include <vector>
 
+#include "physics/time_step.hpp"
+
 namespace mps::cuda {
 
 NeighbourSearch::NeighbourSearch(const BucketGrid& grid, double skin_fraction, cudaStream_t stream)
@@ -60,13 +62,17 @@ void NeighbourSearch::launch_list(DeviceParticles& to, int n, const EngineConfig
   list_.launch(sorted_view(to, n), buckets(n), list_radius(), cfg.list_builder, stream);
 }
 
-void NeighbourSearch::finish_rebuild(DeviceParticles& to, int n, const EngineConfig& cfg,
-                                     cudaStream_t stream) {
+void NeighbourSearch::record_rebuild(const EngineConfig& cfg) {
   kept_ = keeps_order(cfg);
   rebuild_ = false;
   ++sort_count_;
   list_stale_ = cfg.engine != Engine::kList;
   tiles_cut_ = needs_tiles(cfg);  // a replayed graph leaves no other trace
+}
+
+void NeighbourSearch::finish_rebuild(DeviceParticles& to, int n, const EngineConfig& cfg,
+                                     cudaStream_t stream) {
+  record_rebuild(cfg);
   if (cfg.engine == Engine::kList && !list_.complete(n, stream)) build_list(to, n, cfg, stream);
 }
 
@@ -120,14 +126,17 @@ void NeighbourSearch::ensure_list(const ParticleView& p, const EngineConfig& cfg
   list_stale_ = false;
 }
 
-// Two particles approach by at most twice the largest displacement, and the next step
-// moves each by about dt * speed (doubled for the step's acceleration): sort again
-// before a pair within re could be missing from the lists. With particle shifting the
-// displacement is reduced after the shift, the step's last move, so it counts; the next
-// step's own shift comes after its last neighbour pass and counts at its plan.
+// With particle shifting the displacement is reduced after the shift, the step's last
+// move, so it counts; the next step's own shift comes after its last neighbour pass and
+// counts at its plan.
 void NeighbourSearch::plan(double max_displacement, double max_speed, double dt) {
-  const double reach = max_displacement + 2 * dt * max_speed;
-  if (2 * reach >= skin_) rebuild_ = true;
+  if (rebuild_needed(max_displacement, max_speed, dt, double(skin_))) rebuild_ = true;
+}
+
+void NeighbourSearch::rebuilt_on_device(bool list_short, DeviceParticles& to, int n,
+                                        const EngineConfig& cfg, cudaStream_t stream) {
+  record_rebuild(cfg);
+  if (list_short && !list_.complete(n, stream)) build_list(to, n, cfg, stream);
 }
 
 void NeighbourSearch::engine_changed(const EngineConfig& cfg) {

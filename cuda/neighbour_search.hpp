@@ -53,6 +53,12 @@ class NeighbourSearch {
   // After a step: the largest displacement since the sort, the largest speed and the
   // coming dt decide whether the next step sorts.
   void plan(double max_displacement, double max_speed, double dt);
+  // After a rebuild into `to` that ran inside the GPU's step loop (step_loop.hpp): records
+  // it as finish_rebuild does, and grows the list and builds it again where it came out
+  // short (list_short, from the loop's own check of the build).
+  void rebuilt_on_device(bool list_short, DeviceParticles& to, int n, const EngineConfig& cfg,
+                         cudaStream_t stream);
+  double skin() const { return double(skin_); }
   void request_rebuild() { rebuild_ = true; }
   // A switch to the list engine needs the positions of a sort it made.
   void engine_changed(const EngineConfig& cfg);
@@ -75,6 +81,7 @@ class NeighbourSearch {
 
  private:
   static ParticleView sorted_view(DeviceParticles& to, int n);
+  void record_rebuild(const EngineConfig& cfg);
 
   const BucketGrid& grid_;
   real skin_;  // [m] the bucket side less the largest radius

@@ -3,8 +3,9 @@
 // number of inactive particles. The correction kernel reduces them as it goes: one
 // atomic per block into device accumulators, and the last block to finish publishes
 // the totals to mapped host memory and clears the accumulators for the next step, so
-// the host needs neither a copy nor a memset, only the stream synchronisation. With
-// particle shifting the shift kernel reduces instead, after the step's last move.
+// the host needs neither a copy nor a memset, only the stream synchronisation; it leaves
+// a device copy of the totals too, for the step loop that runs on the GPU (step_loop.cuh).
+// With particle shifting the shift kernel reduces instead, after the step's last move.
 #pragma once
 
 #include <cub/block/block_reduce.cuh>
@@ -15,7 +16,9 @@
 namespace mps::cuda {
 
 struct StepReductions {
-  unsigned int* d_acc = nullptr;           // speed^2 bits, displacement^2 bits, inactive, blocks
+  // speed^2 bits, displacement^2 bits, inactive, blocks; then the last step's first three
+  static constexpr int kWords = 7;
+  unsigned int* d_acc = nullptr;
   volatile unsigned int* h_out = nullptr;  // mapped pinned host memory: the first three
   MPS_HD bool on() const { return d_acc != nullptr; }
 };
@@ -47,7 +50,11 @@ __device__ void reduce_step(const StepReductions& r, real speed2, real disp2,
   atomicAdd(r.d_acc + 2, block_inactive);
   __threadfence();  // this block's results land before its ticket
   if (atomicAdd(r.d_acc + 3, 1u) != gridDim.x - 1) return;
-  for (int k = 0; k < 3; ++k) r.h_out[k] = atomicExch(r.d_acc + k, 0u);
+  for (int k = 0; k < 3; ++k) {
+    const unsigned int total = atomicExch(r.d_acc + k, 0u);
+    r.h_out[k] = total;
+    r.d_acc[4 + k] = total;
+  }
   atomicExch(r.d_acc + 3, 0u);
   __threadfence_system();
 }

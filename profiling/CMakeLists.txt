@@ -11,3 +11,9 @@ add_executable(mpsflow-halo-volume halo_volume.cpp ${CMAKE_SOURCE_DIR}/src/mpi/d
 target_include_directories(mpsflow-halo-volume PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(mpsflow-halo-volume PRIVATE ${MPS_WARNINGS})
 target_link_libraries(mpsflow-halo-volume PRIVATE mps_core)
+
+# The launch structures' own cost on the GPU (cuda/step_loop.hpp says what it decided).
+if(MPS_HAVE_CUDA)
+  add_executable(graph-loop-cost graph_loop_cost.cu)
+  target_link_libraries(graph-loop-cost PRIVATE CUDA::cudart)
+endif()

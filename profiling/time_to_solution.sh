@@ -8,6 +8,8 @@
 #            when present)
 #   ENGINES  engines to run (default: the default engine; "-" also means the default)
 #   SKINS    bucket skins to run (default: the engine's; "-" also means the engine's)
+#   STEPPING how the steps launch: "-" the build's default (up to 256 a launch on the GPU
+#            where it can), "host" one launch a step (--host-steps); default "-"
 #   CASES    which runs: output, no_output, textbook (default all three)
 #   LOGS     a folder to copy each run's run.log into (default: none)
 #   PROFILE  1: time the stages too (--profile-stages, where the build has it; the sort
@@ -19,6 +21,7 @@ REPEATS=${1:-2}
 BUILDS=${BUILDS:-build-gpu $( [ -x .baseline/build/mpsflow ] && echo .baseline/build )}
 ENGINES=${ENGINES:--}
 SKINS=${SKINS:--}
+STEPPING=${STEPPING:--}
 CASES=${CASES:-output no_output textbook}
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv,noheader
 run() {  # build label case extra...
@@ -43,15 +46,18 @@ for rep in $(seq "$REPEATS"); do
   for b in $BUILDS; do
     for engine in $ENGINES; do
       for skin in $SKINS; do
-        opts=() tag=""
-        [ "$engine" != - ] && opts+=(--engine "$engine") && tag+="_$engine"
-        [ "$skin" != - ] && opts+=(--set "time.bucket_skin=$skin") && tag+="_s$skin"
-        for c in $CASES; do
-          case $c in
-            output) run "$b" "dambreak_output$tag" dambreak.toml "${opts[@]}" ;;
-            no_output) run "$b" "dambreak_no_output$tag" dambreak.toml --set output.interval=10 "${opts[@]}" ;;
-            textbook) run "$b" "textbook$tag" textbook_dambreak.toml "${opts[@]}" ;;
-          esac
+        for stepping in $STEPPING; do
+          opts=() tag=""
+          [ "$engine" != - ] && opts+=(--engine "$engine") && tag+="_$engine"
+          [ "$skin" != - ] && opts+=(--set "time.bucket_skin=$skin") && tag+="_s$skin"
+          [ "$stepping" = host ] && opts+=(--host-steps) && tag+="_host-steps"
+          for c in $CASES; do
+            case $c in
+              output) run "$b" "dambreak_output$tag" dambreak.toml "${opts[@]}" ;;
+              no_output) run "$b" "dambreak_no_output$tag" dambreak.toml --set output.interval=10 "${opts[@]}" ;;
+              textbook) run "$b" "textbook$tag" textbook_dambreak.toml "${opts[@]}" ;;
+            esac
+          done
         done
       done
     done

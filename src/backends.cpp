@@ -33,6 +33,12 @@ double time_gpu_pass(Solver&, Stage, const std::string&, int) {
 long gpu_sort_count(Solver&) {
   throw std::runtime_error("no CUDA backend in this build");
 }
+int gpu_list_capacity(Solver&) {
+  throw std::runtime_error("no CUDA backend in this build");
+}
+void set_gpu_list_capacity(Solver&, int) {
+  throw std::runtime_error("no CUDA backend in this build");
+}
 RebuildTimes time_gpu_rebuild(Solver&, int) {
   throw std::runtime_error("no CUDA backend in this build");
 }

@@ -27,8 +27,11 @@ options:
   --no-graphs               CUDA: launch each stage on its own instead of replaying a
                             step's stages as one CUDA graph (per-stage NVTX ranges)
   --profile-stages          CUDA: time every stage with CUDA events for run.log's
-                            seconds per stage (costs a little each step; the CPU
-                            path always times its stages)
+                            seconds per stage (costs a little each step, and the steps
+                            launch from the host; the CPU path always times its stages)
+  --host-steps              CUDA: launch every step from the host instead of the steps
+                            from one rebuild to the next in one CUDA graph that loops
+                            on the GPU (the same results bit for bit)
   --end-time T              physical end time [s] (default: the case's time.end; kept
                             in the case text, so a restart runs to the same end)
   --steps N                 stop at step N (counted from the run's start, restarts included)
@@ -132,6 +135,8 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
       o.solver.cuda_graphs = false;
     else if (a == "--profile-stages")
       o.solver.profile_stages = true;
+    else if (a == "--host-steps")
+      o.solver.steps_on_gpu = false;
     else if (a == "--block-size")
       o.solver.block_size = int(to_long(a, value()));
     else if (a == "--end-time") {

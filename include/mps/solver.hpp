@@ -27,6 +27,10 @@ struct SolverOptions {
   // CUDA: time every stage with events (--profile-stages). Off by default: the events and
   // their read-back cost each step. The CPU's stage clocks cost nothing and always run.
   bool profile_stages = false;
+  // CUDA: run many steps in one graph launch that loops on the GPU, where nothing needs
+  // the host between steps (no MPI hooks, no moving solids, no stage events); false:
+  // every step from the host (--host-steps).
+  bool steps_on_gpu = true;
 };
 
 // A copy of the particles taken for output at one step. It is complete once get()
@@ -105,6 +109,12 @@ class Solver {
 
   // One explicit MPS step (Proc 1 to Proc 5), then the next dt (Proc 6).
   void step();
+  // Steps while time() < until and fewer than max_steps have run, and stops after a step
+  // whose largest fluid speed is above fault_speed or not finite; returns the steps run.
+  // Where steps_on_gpu() they run in one launch with no host round trip between them,
+  // to the same state bit for bit as step() by step().
+  long advance(double until, long max_steps, double fault_speed);
+  bool steps_on_gpu() const;
   // Number density and pressure at the current positions (initial and output states).
   void update_output_fields();
   // The current state on the host, in the solver's (bucket) order.

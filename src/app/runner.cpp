@@ -354,6 +354,22 @@ int omp_threads() {
 #endif
 }
 
+// How the steps are launched, and why from the host where they are.
+std::string stepping_text(Backend backend, const RunOptions& opt, const Solver& s) {
+  if (backend != Backend::kCuda) return "";
+  if (s.steps_on_gpu())
+    return "stepping  on the GPU: a CUDA graph loops over the steps from one rebuild to the "
+           "next, up to 256 steps between host round trips (--host-steps: one launch a step)\n";
+  std::string why = "no CUDA graph loops in this driver (12.4 needed)";
+  if (!opt.solver.steps_on_gpu) why = "--host-steps";
+  if (!opt.solver.cuda_graphs) why = "--no-graphs";
+  if (opt.solver.profile_stages) why = "--profile-stages: stage events cannot be in a loop";
+  if (!s.params().motions.empty()) why = "moving solids: their poses come from the host";
+  if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1)
+    why = "decomposed: the halo exchanges between stages";
+  return "stepping  one launch a step from the host (" + why + ")\n";
+}
+
 std::string options_text(const RunOptions& opt, const fs::path& out) {
   std::ostringstream o;
   o << "output    " << out.string() << "\n";
@@ -376,8 +392,9 @@ void write_log_head(const fs::path& out, bool append, const std::string& text, c
 }
 
 // How a run ended, for run.log; stage seconds are the slowest rank's.
-// Wall-clock seconds of each step (the host waits for the GPU at every step's end, so
-// this is what a step costs, rebuilds included), and of the output.
+// Wall-clock seconds of each step (the host waits for the GPU at every launch's end, so
+// this is what a step costs, rebuilds included; the steps of one launch share its time
+// equally), and of the output.
 struct StepTimes {
   std::vector<float> step_seconds;
   double output_seconds = 0;
@@ -560,9 +577,11 @@ class Run {
            (opt_.max_steps < 0 || s_.step_count() < opt_.max_steps)) {
       const std::string change = part_.between_steps(s_);
       if (!change.empty()) rebalanced(change);
-      const auto step_start = Clock::now();
-      s_.step();
-      times_.step_seconds.push_back(float(seconds_since(step_start)));
+      const auto start = Clock::now();
+      const long steps = s_.advance(steps_until(eps), step_budget(), c_.physics.sound_speed);
+      // Steps launched together share their wall time equally.
+      const float each = float(seconds_since(start) / double(std::max(1L, steps)));
+      times_.step_seconds.insert(times_.step_seconds.end(), std::size_t(steps), each);
       code = check_fault();
       if (code != 0) break;
       if (s_.time() >= rs_.next_output - eps) {
@@ -601,6 +620,25 @@ class Run {
     Clock::time_point t0_;
   };
 
+  // The next launch's steps go on while the time is below the next output, probe and
+  // the end (less eps, as the loop above checks them) ...
+  double steps_until(double eps) const {
+    double until = std::min(c_.run.end_time, rs_.next_output) - eps;
+    if (!c_.run.probes.empty()) until = std::min(until, next_probe_ - eps);
+    return until;
+  }
+  // ... and stop at --steps, at the next checkpoint by steps, and after kStepsPerLaunch
+  // (signals and the checkpoint clock are checked between launches). One step a call
+  // where the steps run from the host (the decomposition rebalances between steps).
+  static constexpr long kStepsPerLaunch = 256;
+  long step_budget() const {
+    if (!s_.steps_on_gpu()) return 1;
+    long budget = kStepsPerLaunch;
+    if (opt_.max_steps >= 0) budget = std::min(budget, opt_.max_steps - s_.step_count());
+    if (const long every = opt_.checkpoint_every_steps; every > 0)
+      budget = std::min(budget, every - s_.step_count() % every);
+    return budget;
+  }
   // Whether this rank writes snapshots and checkpoints: rank 0, or every rank with a share.
   bool writes() const { return w_.root() || share_ != nullptr; }
   // Collective: the snapshot of this step; 0, or 2 on every rank when it (or, gathered,
@@ -895,7 +933,7 @@ int run_case(const RunOptions& opt, World& w) {
   const std::string head = run_summary(c, in.particles, s) +
                            ranks_text(w, c.run, part->describe(s)) +
                            output_path_text(w, share != nullptr) + "backend   " + s.backend_name() +
-                           "\n" + gpu_sharing_text(backend);
+                           "\n" + stepping_text(backend, opt, s) + gpu_sharing_text(backend);
   if (w.root()) {
     if (!opt.quiet) std::cout << head << std::flush;
     write_log_head(out, in.restart,

@@ -28,6 +28,10 @@ double time_gpu_pass(Solver& solver, Stage stage, const std::string& engine, int
 
 // Sorts by bucket (each with a list build for the list engine) the solver has made.
 long gpu_sort_count(Solver& solver);
+// The list engine's entries per particle; for tests, set_gpu_list_capacity makes the
+// next rebuild allocate `capacity` (so that its lists come out short and grow back).
+int gpu_list_capacity(Solver& solver);
+void set_gpu_list_capacity(Solver& solver, int capacity);
 
 // The parts of a neighbour rebuild on the solver's current state, each the mean of
 // `reps` calls (after two warm-up calls) timed with CUDA events, in milliseconds. A

@@ -12,6 +12,7 @@
 #include "physics/lattice.hpp"
 #include "physics/particle_update.hpp"
 #include "physics/particle_view.hpp"
+#include "physics/time_step.hpp"
 #include "solver/step_backend.hpp"
 
 namespace mps {
@@ -79,6 +80,37 @@ void Solver::step() {
   backend_->plan_next_step(dt_, moving);
 }
 
+bool Solver::steps_on_gpu() const {
+  return hooks_ == nullptr && params_.motions.empty() && backend_->runs_steps();
+}
+
+long Solver::advance(double until, long max_steps, double fault_speed) {
+  if (steps_on_gpu()) {
+    StepRun run;
+    run.time = time_;
+    run.dt = dt_;
+    run.until = until;
+    run.budget = max_steps;
+    run.fault_speed = fault_speed;
+    run.limits = time_step_limits(params_);
+    const StepsRun done = backend_->run_steps(run, [&] { run_stages(); });
+    time_ = done.time;
+    step_ += done.steps;
+    if (done.steps > 0) {
+      dt_ = done.dt;
+      last_speed_ = done.speed;
+    }
+    return done.steps;
+  }
+  long done = 0;
+  while (done < max_steps && time_ < until) {
+    step();
+    ++done;
+    if (!(std::isfinite(last_speed_) && last_speed_ <= fault_speed)) break;
+  }
+  return done;
+}
+
 // The walls of moving solids go to their pose at the end of the step before the sort,
 // so that the buckets, the decomposition's migration and every stage see them there.
 void Solver::move_solids() {
@@ -116,10 +148,7 @@ void Solver::update_output_fields() {
 }
 
 double Solver::next_dt(real max_speed) const {
-  if (params_.dt_fixed > 0) return params_.dt_fixed;
-  double dt = std::min(params_.dt_max, params_.acoustic * params_.l0 / params_.sound_speed);
-  if (max_speed > 0) dt = std::min(dt, params_.cfl * params_.l0 / double(max_speed));
-  return dt;
+  return mps::next_dt(time_step_limits(params_), max_speed);
 }
 
 const ParticleSet& Solver::host_particles() {

@@ -12,6 +12,7 @@
 #include "mps/solver.hpp"
 #include "physics/halo_values.hpp"
 #include "physics/rigid_motion.hpp"
+#include "physics/time_step.hpp"
 #include "solver/particle_exchange.hpp"
 
 namespace mps {
@@ -24,6 +25,23 @@ struct StepContext {
   const PhysicsParams& params;
   const StageConstants& k;
   BucketGrid& grid;
+};
+
+// Steps a backend runs by itself, with no host round trip between them (the CUDA graph
+// that loops on the GPU, cuda/step_loop.hpp): where they start and where they stop.
+struct StepRun {
+  double time = 0, dt = 0;  // the solver's now, and the first step's dt
+  double until = 0;         // steps while the time is below this
+  long budget = 0;          // and fewer than this many have run
+  double fault_speed = 0;   // stops after a step whose largest fluid speed is above or not finite
+  TimeStepLimits limits;    // Proc 6
+};
+// Where they stopped: the steps run, the time, the next dt and the last step's largest
+// fluid speed.
+struct StepsRun {
+  long steps = 0;
+  double time = 0, dt = 0;
+  real speed = 0;
 };
 
 class StepBackend {
@@ -74,6 +92,12 @@ class StepBackend {
   // them (CUDA graphs) while `replayable` (no host hooks between the stages).
   virtual void run_stages(const std::function<void()>& stages, double /*dt*/, bool /*replayable*/) {
     stages();
+  }
+  // Whether run_steps() runs: the steps' sort, stages (`stages`, as run_stages takes
+  // them, with no hooks) and Proc 6 without the host (no moving solids).
+  virtual bool runs_steps() const { return false; }
+  virtual StepsRun run_steps(const StepRun& /*run*/, const std::function<void()>& /*stages*/) {
+    return {};
   }
   virtual void stage_begin(Stage s) = 0;
   virtual void stage_end(Stage s) = 0;

@@ -1,0 +1,146 @@
+#include "step_loop.hpp"
+
+#include <cmath>
+#include <vector>
+
+namespace mps::cuda {
+namespace {
+
+// After a rebuild into `side`: the particles are there now, and the loop runs only if the
+// list is whole.
+__global__ void rebuilt_kernel(StepLoopState* s, int side, cudaGraphConditionalHandle loop) {
+  s->side = side;
+  s->due = 0;
+  const ListFit f = s->fit;
+  s->list_short =
+      f.stats != nullptr && !ListFit::fits(f.stats, f.capacity, f.near_capacity, f.compact);
+  cudaGraphSetConditional(loop, !s->list_short);
+}
+
+// What Solver::step does after the stages, on the same numbers in the same order; the
+// loop goes on unless the next step rebuilds.
+__global__ void finish_step_kernel(StepLoopState* s, cudaGraphConditionalHandle loop) {
+  const real speed = real(sqrt(double(__uint_as_float(s->totals[0]))));
+  s->displacement = sqrt(double(__uint_as_float(s->totals[1])));
+  s->inactive = s->totals[2];
+  s->time = s->time + s->dt;
+  ++s->steps;
+  s->speed = speed;
+  s->fault = !(isfinite(speed) && double(speed) <= s->fault_speed);
+  const double dt = next_dt(s->limits, speed);
+  s->dt = dt;
+  *s->step_dt = dt;
+  s->due = !s->keeps_order || rebuild_needed(s->displacement, double(speed), dt, s->skin);
+  cudaGraphSetConditional(loop,
+                          !s->fault && !s->due && s->time < s->until && s->steps < s->budget);
+}
+
+// Appends what `work` enqueues on `stream` to `graph` after `after`; returns the new leaves.
+std::vector<cudaGraphNode_t> append(cudaGraph_t graph, const std::vector<cudaGraphNode_t>& after,
+                                    cudaStream_t stream, const std::function<void()>& work) {
+  MPS_CUDA_CHECK(cudaStreamBeginCaptureToGraph(stream, graph, after.data(), nullptr, after.size(),
+                                               cudaStreamCaptureModeThreadLocal));
+  cudaGraph_t captured = nullptr;
+  try {
+    work();
+  } catch (...) {
+    cudaStreamEndCapture(stream, &captured);
+    throw;
+  }
+  cudaStreamCaptureStatus status{};
+  const cudaGraphNode_t* leaves = nullptr;
+  std::size_t count = 0;
+  MPS_CUDA_CHECK(cudaStreamGetCaptureInfo(stream, &status, nullptr, nullptr, &leaves, nullptr,
+                                          &count));
+  std::vector<cudaGraphNode_t> out(leaves, leaves + count);
+  MPS_CUDA_CHECK(cudaStreamEndCapture(stream, &captured));
+  return out;
+}
+
+// A conditional node of `graph` after `after`; its bodies (empty graphs) in `bodies`.
+cudaGraphNode_t add_conditional(cudaGraph_t graph, const std::vector<cudaGraphNode_t>& after,
+                                cudaGraphConditionalHandle handle,
+                                cudaGraphConditionalNodeType type, unsigned int size,
+                                cudaGraph_t* bodies) {
+  cudaGraphNodeParams params{};
+  params.type = cudaGraphNodeTypeConditional;
+  params.conditional.handle = handle;
+  params.conditional.type = type;
+  params.conditional.size = size;
+  cudaGraphNode_t node = nullptr;
+  MPS_CUDA_CHECK(cudaGraphAddNode(&node, graph, after.data(), nullptr, after.size(), &params));
+  for (unsigned int k = 0; k < size; ++k) bodies[k] = params.conditional.phGraph_out[k];
+  return node;
+}
+
+}  // namespace
+
+bool StepLoop::supported() {
+  int driver = 0;
+  return cudaDriverGetVersion(&driver) == cudaSuccess && driver >= 12040 &&
+         CUDART_VERSION >= 12040;
+}
+
+StepLoop::StepLoop() {
+  state_d_.resize(1);
+  MPS_CUDA_CHECK(cudaMallocHost(&state_h_, sizeof(StepLoopState)));
+}
+
+StepLoop::~StepLoop() {
+  for (auto& by_side : loops_)
+    for (Loop& l : by_side)
+      if (l.exec) cudaGraphExecDestroy(l.exec);
+  cudaFreeHost(state_h_);
+}
+
+void StepLoop::run(StepLoopState& state, bool rebuild, const Key& key, cudaStream_t stream,
+                   const Launches& launches) {
+  Loop& loop = loops_[state.side][rebuild];
+  if (loop.exec == nullptr || !(loop.key == key)) {
+    capture(loop, state.side, rebuild, stream, launches);
+    loop.key = key;
+  }
+  *state_h_ = state;
+  state_d_.upload(state_h_, 1, stream);
+  MPS_CUDA_CHECK(cudaGraphLaunch(loop.exec, stream));
+  state_d_.download(state_h_, 1, stream);
+  MPS_CUDA_CHECK(cudaStreamSynchronize(stream));
+  state = *state_h_;
+}
+
+// [rebuild from `side`, rebuilt_kernel] -> WHILE { stages, finish_step_kernel }
+void StepLoop::capture(Loop& loop, int side, bool rebuild, cudaStream_t stream,
+                       const Launches& launches) {
+  if (loop.exec) MPS_CUDA_CHECK(cudaGraphExecDestroy(loop.exec));
+  loop.exec = nullptr;
+  cudaGraph_t graph = nullptr;
+  MPS_CUDA_CHECK(cudaGraphCreate(&graph, 0));
+  try {
+    cudaGraphConditionalHandle on{};
+    MPS_CUDA_CHECK(cudaGraphConditionalHandleCreate(&on, graph, 1, cudaGraphCondAssignDefault));
+    StepLoopState* s = state_d_.get();
+    const int stages_side = rebuild ? 1 - side : side;
+    std::vector<cudaGraphNode_t> leaves;
+    if (rebuild)
+      leaves = append(graph, {}, stream, [&] {
+        launches.rebuild(side);
+        rebuilt_kernel<<<1, 1, 0, stream>>>(s, stages_side, on);
+        MPS_CUDA_LAUNCHED("step loop: after the rebuild");
+      });
+    cudaGraph_t body = nullptr;
+    add_conditional(graph, leaves, on, cudaGraphCondTypeWhile, 1, &body);
+    append(body, {}, stream, [&] {
+      launches.stages(stages_side);
+      finish_step_kernel<<<1, 1, 0, stream>>>(s, on);
+      MPS_CUDA_LAUNCHED("step loop: finish the step");
+    });
+    MPS_CUDA_CHECK(cudaGraphInstantiate(&loop.exec, graph, 0));
+  } catch (...) {
+    cudaGraphDestroy(graph);
+    loop.exec = nullptr;
+    throw;
+  }
+  cudaGraphDestroy(graph);
+}
+
+}  // namespace mps::cuda
