@@ -11,15 +11,17 @@
 
 namespace mps::cuda {
 
-// Row r's range [begin, end) of bucket b (r < g.stencil / 3), empty past the grid edge.
+// Row r's range [begin, end) of bucket b (r < g.stencil / 3: dy fastest, then dz), empty
+// past the grid edge: the row's buckets are the centre's x-neighbours, those inside.
 __device__ __forceinline__ void row_range(const DeviceBuckets& g, int b, int r, int& begin,
                                           int& end) {
-  const int* nbr = g.neighbours + 27 * b + 3 * r;
+  const int ix = b % g.nx, iy = (b / g.nx) % g.ny, iz = b / (g.nx * g.ny);
+  const int dy = r % 3 - 1, dz = g.stencil == 27 ? r / 3 - 1 : 0;
   begin = end = 0;
-  const int centre = nbr[1];
-  if (centre < 0) return;
-  const int left = nbr[0] < 0 ? centre : nbr[0];
-  const int right = nbr[2] < 0 ? centre : nbr[2];
+  if (iy + dy < 0 || iy + dy >= g.ny || iz + dz < 0 || iz + dz >= g.nz) return;
+  const int centre = b + g.nx * (dy + g.ny * dz);
+  const int left = ix > 0 ? centre - 1 : centre;
+  const int right = ix < g.nx - 1 ? centre + 1 : centre;
   begin = g.first[left];
   end = g.first[right] + g.count[right];
 }

@@ -58,12 +58,13 @@ std::unique_ptr<StepBackend> make_cuda_backend(const StepContext& context, Parti
 namespace cuda {
 namespace {
 
-// Two copies of every field (the sort's ping-pong), the packed records, accel and the
-// minimum pressure, plus the search's share.
-std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, std::size_t search_bytes) {
-  const std::size_t per_particle =
-      2 * (kParticleRecordBytes + sizeof(Vec4)) + sizeof(Vec3) + sizeof(real) + search_bytes;
-  return n * per_particle + buckets * (27 + 2) * sizeof(int) + (64u << 20);
+// Every field once or twice (the sort's ping-pong; one copy gathers in place), the packed
+// records, accel and the minimum pressure, plus the search's share.
+std::size_t device_bytes_needed(std::size_t n, std::size_t buckets, std::size_t search_bytes,
+                                int copies) {
+  const std::size_t per_particle = std::size_t(copies) * (kParticleRecordBytes + sizeof(Vec4)) +
+                                   sizeof(Vec3) + sizeof(real) + search_bytes;
+  return n * per_particle + buckets * 2 * sizeof(int) + (64u << 20);
 }
 
 }  // namespace
@@ -101,16 +102,23 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
       cfg_(engine_config(options)),
       use_graphs_(options.cuda_graphs),
       steps_on_gpu_(options.steps_on_gpu),
+      one_copy_(options.one_copy),
       host_(std::move(particles)),
-      search_(context.grid, context.params.bucket_skin, nullptr) {
+      search_(context.grid, context.params.bucket_skin) {
   std::size_t free_bytes = 0, total_bytes = 0;
   MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total_bytes));
-  const std::size_t need =
-      device_bytes_needed(host_.size(), grid_.num_buckets(), search_.bytes_per_particle(cfg_));
-  if (need > free_bytes) {
+  const auto need = [&](int copies) {
+    return device_bytes_needed(host_.size(), grid_.num_buckets(), search_.bytes_per_particle(cfg_),
+                               copies);
+  };
+  // The largest runs: one copy where two would leave less than a tenth free (CUB's scratch,
+  // the tiles and the output's staging are not counted above).
+  one_copy_ = one_copy_ || double(need(2)) > 0.9 * double(free_bytes);
+  if (need(one_copy_ ? 1 : 2) > free_bytes) {
     std::ostringstream s;
     s << "not enough GPU memory for " << host_.size() << " particles: need "
-      << double(need) / (1 << 30) << " GiB, " << double(free_bytes) / (1 << 30) << " GiB free";
+      << double(need(1)) / (1 << 30) << " GiB with one copy of the fields, "
+      << double(free_bytes) / (1 << 30) << " GiB free";
     throw std::runtime_error(s.str());
   }
   MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
@@ -144,7 +152,7 @@ CudaBackend::~CudaBackend() {
 std::string CudaBackend::name() const {
   std::ostringstream s;
   s << "cuda (" << cuda_device_description() << "; engine " << cfg_.name << ", block "
-    << cfg_.block_size << ")";
+    << cfg_.block_size << (one_copy_ ? "; one copy of the fields, gathered in place" : "") << ")";
   return s.str();
 }
 
@@ -165,9 +173,13 @@ void CudaBackend::set_engine(const EngineConfig& cfg) {
 // The host state into the current device arrays; the search sorts before the next step.
 void CudaBackend::upload_state() {
   const std::size_t n = host_.size();
-  for (DeviceParticles& a : arrays_) a.resize(n);
+  arrays_[0].resize(n);
+  arrays_[1].resize(one_copy_ ? 0 : n);
   current_ = 0;
   accel_d_.resize(n);
+  // Dead between steps, and as wide as the widest field: the in-place gather's scratch.
+  static_assert(sizeof(Vec3) >= sizeof(std::int64_t));
+  search_.set_gather_scratch(one_copy_ ? accel_d_.get() : nullptr);
   min_pressure_d_.resize(n);
   host_accel_.assign(n, Vec3{});
   host_min_pressure_.assign(n, real(0));
@@ -185,6 +197,13 @@ void CudaBackend::push_host(bool resized) {
     search_.request_rebuild();  // the host may have changed the order
   }
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
+}
+
+DeviceParticles& CudaBackend::spare_particles() {
+  if (one_copy_)
+    throw std::runtime_error(
+        "this solver keeps one copy of the fields: no spare side to gather into");
+  return arrays_[1 - current_];
 }
 
 ParticleView CudaBackend::device_view() {
@@ -229,7 +248,7 @@ void CudaBackend::upload_dt(double dt) {
 void CudaBackend::sort_by_bucket() {
   if (search_.due(cfg_)) {
     DeviceParticles& from = arrays_[current_];
-    DeviceParticles& to = arrays_[1 - current_];
+    DeviceParticles& to = arrays_[sorted_side(current_)];
     search_.prepare_rebuild(n(), cfg_);
     const auto launches = [&] { search_.launch_rebuild(from, to, n(), cfg_, stream_); };
     if (use_graphs_)
@@ -237,7 +256,7 @@ void CudaBackend::sort_by_bucket() {
                                        launches);
     else
       launches();
-    current_ = 1 - current_;
+    current_ = sorted_side(current_);
     search_.finish_rebuild(to, n(), cfg_, stream_);
   }
   ensure_list();
@@ -374,15 +393,16 @@ StepsRun CudaBackend::run_steps(const StepRun& run, const std::function<void()>&
   };
   StepLoop::Launches launches;
   launches.rebuild = [&](int from) {
-    search_.launch_rebuild(arrays_[from], arrays_[1 - from], n(), cfg_, stream_);
+    search_.launch_rebuild(arrays_[from], arrays_[sorted_side(from)], n(), cfg_, stream_);
   };
+  launches.in_place = one_copy_;
   launches.stages = [&](int side) { on_side(side, stages); };
   for (bool rebuild = false;;) {
     const int from = current_;
     s.side = from;
     if (rebuild) search_.prepare_rebuild(n(), cfg_);
     if (cfg_.engine == Engine::kList) s.fit = search_.list().fit();  // grown where it was short
-    StepLoop::Key key{stages_key(rebuild ? 1 - from : from),
+    StepLoop::Key key{stages_key(rebuild ? sorted_side(from) : from),
                       rebuild ? search_.rebuild_key(arrays_[from], n(), cfg_) : StageGraph::Key{}};
     loop_.run(s, rebuild, key, stream_, launches);
     current_ = s.side;

@@ -89,7 +89,7 @@ class CudaBackend final : public StepBackend {
   const NeighbourSearch& search() const { return search_; }
   NeighbourSearch& search() { return search_; }
   DeviceParticles& device_particles() { return arrays_[current_]; }
-  DeviceParticles& spare_particles() { return arrays_[1 - current_]; }
+  DeviceParticles& spare_particles();
 
  private:
   void upload_state();
@@ -115,7 +115,11 @@ class CudaBackend final : public StepBackend {
   bool use_graphs_ = true;
   bool steps_on_gpu_ = true;   // SolverOptions::steps_on_gpu
   bool dt_on_device_ = false;  // capturing for the step loop, which sets dt on the device
-  ParticleSet host_;           // staging for downloads and the decomposition's hooks
+  // SolverOptions::one_copy, or two copies do not fit: arrays_[1] stays empty and the
+  // sort gathers into arrays_[0] field by field.
+  bool one_copy_ = false;
+  int sorted_side(int from) const { return one_copy_ ? from : 1 - from; }
+  ParticleSet host_;  // staging for downloads and the decomposition's hooks
   std::vector<Vec3> host_accel_;
   std::vector<real> host_min_pressure_;
   DeviceParticles arrays_[2];  // ping-pong: the sort gathers from one into the other

@@ -39,7 +39,6 @@ struct DeviceTiles {
 struct DeviceBuckets {
   const int* first = nullptr;
   const int* count = nullptr;
-  const int* neighbours = nullptr;          // 27 per bucket, -1 past the grid edge
   const int* bucket_of_particle = nullptr;  // sorted keys: each particle's bucket
   int num_particles = 0;
   int num_buckets = 0;
@@ -51,6 +50,17 @@ struct DeviceBuckets {
   // is none, and the collision walks `list`.
   DeviceList collision_list;
 };
+
+// Bucket b's k-th neighbour (k < stencil: dx fastest, then dy, then dz, each -1..1), -1
+// past the grid edge: computed from the grid rather than read from a table, which would
+// take 108 bytes a bucket (about 25 a particle in a 3D tank).
+__device__ __forceinline__ int neighbour_bucket(const DeviceBuckets& g, int b, int k) {
+  const int ix = b % g.nx, iy = (b / g.nx) % g.ny, iz = b / (g.nx * g.ny);
+  const int jx = ix + k % 3 - 1, jy = iy + (k / 3) % 3 - 1;
+  const int jz = g.stencil == 27 ? iz + k / 9 - 1 : iz;
+  const bool inside = jx >= 0 && jx < g.nx && jy >= 0 && jy < g.ny && jz >= 0 && jz < g.nz;
+  return inside ? jx + g.nx * (jy + g.ny * jz) : -1;
+}
 
 struct EngineConfig {
   const char* name = "";  // the engine table's entry, for run.log

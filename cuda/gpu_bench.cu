@@ -152,9 +152,7 @@ double mean_ms(cudaStream_t stream, int reps, Fn&& fn) {
 class SpareSearch {
  public:
   explicit SpareSearch(cuda::CudaBackend& gpu)
-      : gpu_(gpu),
-        n_(int(gpu.device_particles().pos4.size())),
-        search_(gpu.grid(), 0, gpu.stream()) {
+      : gpu_(gpu), n_(int(gpu.device_particles().pos4.size())), search_(gpu.grid(), 0) {
     search_.resize(n_);
     search_.list().set_lists_dummies(gpu.search().list().lists_dummies());  // as the solver
     cfg_.engine = Engine::kList;

@@ -47,7 +47,7 @@ __global__ void opt1_kernel(Term term, DeviceBuckets g) {
     const auto self = term.self(i);
     typename Term::Acc acc{};
     for (int k = 0; k < g.stencil; ++k) {
-      const int nb = g.neighbours[27 * b + k];
+      const int nb = neighbour_bucket(g, b, k);
       if (nb < 0) continue;
       const int jf = g.first[nb], jn = g.count[nb];
       for (int j = jf; j < jf + jn; ++j) term.add(acc, self, term.other(j));
@@ -72,7 +72,7 @@ __global__ void opt2_kernel(Term term, DeviceBuckets g) {
   if (threadIdx.x == 0) {
     int total = 0;
     for (int k = 0; k < 27; ++k) {
-      const int nb = k < g.stencil ? g.neighbours[27 * b + k] : -1;
+      const int nb = k < g.stencil ? neighbour_bucket(g, b, k) : -1;
       range_first[k] = nb < 0 ? 0 : g.first[nb];
       range_start[k] = total;
       total += nb < 0 ? 0 : g.count[nb];

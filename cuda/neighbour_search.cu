@@ -1,20 +1,14 @@
 #include "neighbour_search.hpp"
 
+#include <stdexcept>
 #include <vector>
 
 #include "physics/time_step.hpp"
 
 namespace mps::cuda {
 
-NeighbourSearch::NeighbourSearch(const BucketGrid& grid, double skin_fraction, cudaStream_t stream)
-    : grid_(grid), skin_(real(grid.side() * skin_fraction / (1 + skin_fraction))) {
-  std::vector<int> table(27 * std::size_t(grid.num_buckets()));
-  for (int b = 0; b < grid.num_buckets(); ++b)
-    for (int k = 0; k < 27; ++k) table[27 * std::size_t(b) + k] = grid.buckets()[b].neighbour[k];
-  neighbours_.resize(table.size());
-  neighbours_.upload(table.data(), table.size(), stream);
-  MPS_CUDA_CHECK(cudaStreamSynchronize(stream));  // table is a local
-}
+NeighbourSearch::NeighbourSearch(const BucketGrid& grid, double skin_fraction)
+    : grid_(grid), skin_(real(grid.side() * skin_fraction / (1 + skin_fraction))) {}
 
 void NeighbourSearch::resize(int n) {
   ++layout_;
@@ -53,8 +47,12 @@ void NeighbourSearch::cut_tiles(cudaStream_t stream) {
 void NeighbourSearch::gather(DeviceParticles& from, DeviceParticles& to, int n,
                              const EngineConfig& cfg, cudaStream_t stream) {
   // An engine that keeps the order keeps the sorted positions too (the displacement check).
-  gather_by_order(sorter_->order(), n, from.pointers(), to.pointers(), to.pos4.get(),
-                  keeps_order(cfg) ? sorted_pos_.get() : nullptr, stream);
+  Vec4* kept = keeps_order(cfg) ? sorted_pos_.get() : nullptr;
+  if (&from != &to)
+    return gather_by_order(sorter_->order(), n, from.pointers(), to.pointers(), to.pos4.get(), kept,
+                           stream);
+  if (scratch_ == nullptr) throw std::logic_error("a rebuild in place needs a scratch array");
+  gather_in_place(sorter_->order(), n, from.pointers(), scratch_, from.pos4.get(), kept, stream);
 }
 
 void NeighbourSearch::launch_list(DeviceParticles& to, int n, const EngineConfig& cfg,
@@ -147,7 +145,6 @@ DeviceBuckets NeighbourSearch::buckets(int n) const {
   DeviceBuckets g;
   g.first = sorter_->first();
   g.count = sorter_->count();
-  g.neighbours = neighbours_.get();
   g.bucket_of_particle = sorter_->sorted_keys();
   g.num_particles = n;
   g.num_buckets = grid_.num_buckets();

@@ -20,9 +20,12 @@ namespace mps::cuda {
 
 class NeighbourSearch {
  public:
-  NeighbourSearch(const BucketGrid& grid, double skin_fraction, cudaStream_t stream);
+  NeighbourSearch(const BucketGrid& grid, double skin_fraction);
   // Sizes the sort for n particles; the next step sorts (new or reloaded state).
   void resize(int n);
+  // A rebuild from a set into itself (one copy of the fields) gathers field by field
+  // through `scratch`, room for n of the widest field; the caller keeps it allocated.
+  void set_gather_scratch(void* scratch) { scratch_ = scratch; }
 
   // Whether the next step re-orders by bucket (an engine that does not keep the order:
   // every step).
@@ -84,8 +87,8 @@ class NeighbourSearch {
   void record_rebuild(const EngineConfig& cfg);
 
   const BucketGrid& grid_;
+  void* scratch_ = nullptr;
   real skin_;  // [m] the bucket side less the largest radius
-  DeviceBuffer<int> neighbours_;
   std::unique_ptr<BucketSorter> sorter_;
   BucketTiles tiles_;
   NeighbourList list_;

@@ -1,5 +1,7 @@
 #include "sort_by_bucket.hpp"
 
+#include <type_traits>
+
 #include <cub/device/device_radix_sort.cuh>
 
 #include "per_particle.cuh"
@@ -81,6 +83,35 @@ void gather_by_order(const int* order, int n, DeviceFieldPtrs from, DeviceFieldP
     const Vec3 r = from.position[old];
     const Vec4 packed = {r.x, r.y, r.z, real(from.type[old])};
     to_pos4[i] = packed;
+    if (kept_pos4) kept_pos4[i] = packed;
+  });
+}
+
+namespace {
+
+template <class T>
+void gather_field(const int* order, int n, T* field, T* scratch, cudaStream_t stream) {
+  launch_per_particle(n, stream, "gather a field by bucket",
+                      [=] __device__(int i) { scratch[i] = field[order[i]]; });
+  MPS_CUDA_CHECK(cudaMemcpyAsync(field, scratch, std::size_t(n) * sizeof(T),
+                                 cudaMemcpyDeviceToDevice, stream));
+}
+
+}  // namespace
+
+void gather_in_place(const int* order, int n, DeviceFieldPtrs fields, void* scratch, Vec4* pos4,
+                     Vec4* kept_pos4, cudaStream_t stream) {
+  for_each_field(
+      [&](const char*, auto* field) {
+        using T = std::remove_pointer_t<decltype(field)>;
+        gather_field(order, n, field, static_cast<T*>(scratch), stream);
+      },
+      fields);
+  const Vec3* pos = fields.position;
+  const std::int8_t* type = fields.type;
+  launch_per_particle(n, stream, "pack points after the gather", [=] __device__(int i) {
+    const Vec4 packed = {pos[i].x, pos[i].y, pos[i].z, real(type[i])};
+    pos4[i] = packed;
     if (kept_pos4) kept_pos4[i] = packed;
   });
 }

@@ -37,5 +37,9 @@ void pack_points(const ParticleView& p, cudaStream_t stream);
 // kept_pos4 (unless nullptr) gets a copy of to_pos4 in the same pass.
 void gather_by_order(const int* order, int n, DeviceFieldPtrs from, DeviceFieldPtrs to,
                      Vec4* to_pos4, Vec4* kept_pos4, cudaStream_t stream);
+// The same with one copy of the fields: each is gathered into `scratch` (room for n of the
+// widest field) and copied back, one field at a time.
+void gather_in_place(const int* order, int n, DeviceFieldPtrs fields, void* scratch, Vec4* pos4,
+                     Vec4* kept_pos4, cudaStream_t stream);
 
 }  // namespace mps::cuda

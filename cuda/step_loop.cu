@@ -31,8 +31,7 @@ __global__ void finish_step_kernel(StepLoopState* s, cudaGraphConditionalHandle 
   s->dt = dt;
   *s->step_dt = dt;
   s->due = !s->keeps_order || rebuild_needed(s->displacement, double(speed), dt, s->skin);
-  cudaGraphSetConditional(loop,
-                          !s->fault && !s->due && s->time < s->until && s->steps < s->budget);
+  cudaGraphSetConditional(loop, !s->fault && !s->due && s->time < s->until && s->steps < s->budget);
 }
 
 // Appends what `work` enqueues on `stream` to `graph` after `after`; returns the new leaves.
@@ -50,8 +49,8 @@ std::vector<cudaGraphNode_t> append(cudaGraph_t graph, const std::vector<cudaGra
   cudaStreamCaptureStatus status{};
   const cudaGraphNode_t* leaves = nullptr;
   std::size_t count = 0;
-  MPS_CUDA_CHECK(cudaStreamGetCaptureInfo(stream, &status, nullptr, nullptr, &leaves, nullptr,
-                                          &count));
+  MPS_CUDA_CHECK(
+      cudaStreamGetCaptureInfo(stream, &status, nullptr, nullptr, &leaves, nullptr, &count));
   std::vector<cudaGraphNode_t> out(leaves, leaves + count);
   MPS_CUDA_CHECK(cudaStreamEndCapture(stream, &captured));
   return out;
@@ -77,8 +76,7 @@ cudaGraphNode_t add_conditional(cudaGraph_t graph, const std::vector<cudaGraphNo
 
 bool StepLoop::supported() {
   int driver = 0;
-  return cudaDriverGetVersion(&driver) == cudaSuccess && driver >= 12040 &&
-         CUDART_VERSION >= 12040;
+  return cudaDriverGetVersion(&driver) == cudaSuccess && driver >= 12040 && CUDART_VERSION >= 12040;
 }
 
 StepLoop::StepLoop() {
@@ -119,7 +117,7 @@ void StepLoop::capture(Loop& loop, int side, bool rebuild, cudaStream_t stream,
     cudaGraphConditionalHandle on{};
     MPS_CUDA_CHECK(cudaGraphConditionalHandleCreate(&on, graph, 1, cudaGraphCondAssignDefault));
     StepLoopState* s = state_d_.get();
-    const int stages_side = rebuild ? 1 - side : side;
+    const int stages_side = rebuild && !launches.in_place ? 1 - side : side;
     std::vector<cudaGraphNode_t> leaves;
     if (rebuild)
       leaves = append(graph, {}, stream, [&] {

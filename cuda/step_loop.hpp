@@ -29,11 +29,12 @@ struct StepLoopState {
   long long budget = 0;
   // What the loop's kernels read.
   TimeStepLimits limits;
-  double skin = 0;              // NeighbourSearch::skin(): the rebuild check's
-  int keeps_order = 0;          // 0: the engine sorts every step
-  ListFit fit;                  // a rebuild's list, checked before its stages
-  const unsigned int* totals = nullptr;  // the step's reductions (StepReductions: speed^2, disp^2, inactive)
-  double* step_dt = nullptr;    // the stages' dt on the device
+  double skin = 0;      // NeighbourSearch::skin(): the rebuild check's
+  int keeps_order = 0;  // 0: the engine sorts every step
+  ListFit fit;          // a rebuild's list, checked before its stages
+  const unsigned int* totals =
+      nullptr;                // the step's reductions (StepReductions: speed^2, disp^2, inactive)
+  double* step_dt = nullptr;  // the stages' dt on the device
   // Carried from step to step.
   double time = 0, dt = 0, displacement = 0;
   long long steps = 0;
@@ -53,9 +54,11 @@ class StepLoop {
     StageGraph::Key stages, rebuild;
     bool operator==(const Key& o) const { return stages == o.stages && rebuild == o.rebuild; }
   };
-  // The launches of a rebuild from `side` into the other, and of the stages on `side`.
+  // The launches of a rebuild from `side` into the other (into itself where in_place),
+  // and of the stages on `side`.
   struct Launches {
     std::function<void(int side)> rebuild, stages;
+    bool in_place = false;
   };
   // Whether this runtime and driver run graphs with WHILE nodes set from kernels (12.4).
   static bool supported();
@@ -66,7 +69,7 @@ class StepLoop {
   StepLoop& operator=(const StepLoop&) = delete;
 
   // Runs state's steps on `stream` from the particles on state.side, rebuilding first
-  // (into the other side) where `rebuild`, and waits for them; state comes back as the
+  // (into the other side, or in place) where `rebuild`, and waits for them; state comes back as the
   // loop left it. Captures the launches first where the key changed.
   void run(StepLoopState& state, bool rebuild, const Key& key, cudaStream_t stream,
            const Launches& launches);

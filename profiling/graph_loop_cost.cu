@@ -138,11 +138,17 @@ int main(int argc, char** argv) {
   std::printf("%s; us per iteration of %d (kernels of %d floats)\n", prop.name, iterations, kN);
   std::printf("  host graph + sync,        1 kernel            %7.2f\n", b.host(1, iterations));
   std::printf("  host graph + sync,        9 kernels           %7.2f\n", b.host(9, iterations));
-  std::printf("  WHILE body,               1 kernel            %7.2f\n", b.loop(1, 0, 0, iterations));
-  std::printf("  WHILE body,               9 kernels           %7.2f\n", b.loop(9, 0, 0, iterations));
-  std::printf("  WHILE body,              12 kernels           %7.2f\n", b.loop(12, 0, 0, iterations));
-  std::printf("  WHILE body, SWITCH {9 kernels}                %7.2f\n", b.loop(0, 1, 9, iterations));
-  std::printf("  WHILE body, 1 kernel, SWITCH {9 kernels}      %7.2f\n", b.loop(1, 1, 9, iterations));
-  std::printf("  WHILE body, SWITCH {9}, SWITCH {9}            %7.2f\n", b.loop(0, 2, 9, iterations));
+  std::printf("  WHILE body,               1 kernel            %7.2f\n",
+              b.loop(1, 0, 0, iterations));
+  std::printf("  WHILE body,               9 kernels           %7.2f\n",
+              b.loop(9, 0, 0, iterations));
+  std::printf("  WHILE body,              12 kernels           %7.2f\n",
+              b.loop(12, 0, 0, iterations));
+  std::printf("  WHILE body, SWITCH {9 kernels}                %7.2f\n",
+              b.loop(0, 1, 9, iterations));
+  std::printf("  WHILE body, 1 kernel, SWITCH {9 kernels}      %7.2f\n",
+              b.loop(1, 1, 9, iterations));
+  std::printf("  WHILE body, SWITCH {9}, SWITCH {9}            %7.2f\n",
+              b.loop(0, 2, 9, iterations));
   return 0;
 }

@@ -24,8 +24,8 @@
 #          MPI_OLD (the same for the MPI runs: an earlier MPI build's slots path),
 #          MPI_LONG_RANKS, MPI_LONG_STEPS (longer MPI runs, slots path: ranks, steps),
 #          MPI_MPS (1: the MPI runs on the slots path under the CUDA MPS daemon too),
-#          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T (obstacle3d at these spacings: the
-#          largest runs), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
+#          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T, BIG_OPTS (obstacle3d at these spacings:
+#          the largest runs; BIG_OPTS: more mpsflow options, e.g. --one-copy), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
 #          out, of: tests tts skins profile bench sanitize wavemaker)
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -185,7 +185,7 @@ for s in ${BIG_SPACING:-}; do  # the largest runs: generation, upload, steps; pe
   s0=$EPOCHREALTIME
   timeout "${BIG_T:-200}" "$B/mpsflow" run cases/obstacle3d.toml --backend cuda \
     --engine "${BIG_ENGINE:-list}" --steps "${BIG_STEPS:-20}" --set particles.spacing="$s" \
-    --set output.interval=100 --out /tmp/big --overwrite --quiet > "$OUT/big_$s.txt" 2>&1
+    --set output.interval=100 --out /tmp/big --overwrite --quiet ${BIG_OPTS:-} > "$OUT/big_$s.txt" 2>&1
   rc=$?; e0=$EPOCHREALTIME
   kill $smi; wait $smi 2>/dev/null
   printf 'obstacle3d l0 %s, %s, rc %d, wall %.1f s, peak GPU memory %s MiB | %s | %s | %s\n' "$s" \

@@ -32,6 +32,10 @@ options:
   --host-steps              CUDA: launch every step from the host instead of the steps
                             from one rebuild to the next in one CUDA graph that loops
                             on the GPU (the same results bit for bit)
+  --one-copy                CUDA: one copy of the particle fields on the GPU, the sort
+                            gathering them one at a time (about 60 bytes a particle
+                            less, a slower rebuild; chosen by itself where two copies do
+                            not fit)
   --end-time T              physical end time [s] (default: the case's time.end; kept
                             in the case text, so a restart runs to the same end)
   --steps N                 stop at step N (counted from the run's start, restarts included)
@@ -137,6 +141,8 @@ mps::RunOptions parse_run(const std::vector<std::string>& args) {
       o.solver.profile_stages = true;
     else if (a == "--host-steps")
       o.solver.steps_on_gpu = false;
+    else if (a == "--one-copy")
+      o.solver.one_copy = true;
     else if (a == "--block-size")
       o.solver.block_size = int(to_long(a, value()));
     else if (a == "--end-time") {

@@ -31,6 +31,10 @@ struct SolverOptions {
   // the host between steps (no MPI hooks, no moving solids, no stage events); false:
   // every step from the host (--host-steps).
   bool steps_on_gpu = true;
+  // CUDA: one copy of the particle fields, the sort gathering them one at a time in place
+  // (about 60 bytes a particle less, a slower rebuild); chosen by itself where two copies
+  // do not fit the GPU (--one-copy).
+  bool one_copy = false;
 };
 
 // A copy of the particles taken for output at one step. It is complete once get()

@@ -21,16 +21,16 @@ MPS_HD double rounded_product(double a, double b) {
 
 // The CFL and acoustic limits of the case (PhysicsParams), as products taken once.
 struct TimeStepLimits {
-  double fixed = 0;     // physics.dt_fixed (0: from the limits below)
-  double largest = 0;   // min(dt_max, acoustic * l0 / sound speed)
-  double cfl_l0 = 0;    // cfl * l0
+  double fixed = 0;    // physics.dt_fixed (0: from the limits below)
+  double largest = 0;  // min(dt_max, acoustic * l0 / sound speed)
+  double cfl_l0 = 0;   // cfl * l0
 };
 
 inline TimeStepLimits time_step_limits(const PhysicsParams& p) {
   TimeStepLimits t;
   t.fixed = p.dt_fixed;
-  t.largest = p.dt_max < p.acoustic * p.l0 / p.sound_speed ? p.dt_max
-                                                          : p.acoustic * p.l0 / p.sound_speed;
+  t.largest =
+      p.dt_max < p.acoustic * p.l0 / p.sound_speed ? p.dt_max : p.acoustic * p.l0 / p.sound_speed;
   t.cfl_l0 = p.cfl * p.l0;
   return t;
 }

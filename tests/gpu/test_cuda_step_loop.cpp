@@ -11,8 +11,8 @@
 #include <iostream>
 #include <string>
 
-#include "cpu/test_run_support.hpp"
 #include "bench/gpu_bench.hpp"
+#include "cpu/test_run_support.hpp"
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
@@ -73,20 +73,19 @@ TEST_P(CudaStepLoop, LaunchedLoopsMatchHostSteppedRunBitForBit) {
   EXPECT_TRUE(same_bits(a.velocity, b.velocity));
   EXPECT_TRUE(same_bits(a.pressure, b.pressure));
   EXPECT_TRUE(same_bits(a.id, b.id));
-  std::cout << "  " << lc.file << " " << lc.engine << ": " << done << " steps to t = "
-            << loop->time() << " s, " << loop->rebuild_count() << " rebuilds\n";
+  std::cout << "  " << lc.file << " " << lc.engine << ": " << done
+            << " steps to t = " << loop->time() << " s, " << loop->rebuild_count() << " rebuilds\n";
 }
 
 const LoopCase kLoopCases[] = {
     {"dambreak_2d.toml", "", 4000},  // the default engine, into the violent phase
-    {"dambreak_small.toml", "", 1500},
-    {"dambreak_small.toml", "list", 600},
+    {"dambreak_small.toml", "", 1500},      {"dambreak_small.toml", "list", 600},
     {"dambreak_small.toml", "thread", 300},  // sorts every step
     {"textbook_dambreak.toml", "", 2000},    // its whole run to t = 1 s
 };
 std::string loop_case_name(const ::testing::TestParamInfo<LoopCase>& info) {
-  std::string name = std::string(info.param.file) + "_" +
-                     (*info.param.engine ? info.param.engine : "default");
+  std::string name =
+      std::string(info.param.file) + "_" + (*info.param.engine ? info.param.engine : "default");
   for (char& ch : name)
     if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
   return name;
