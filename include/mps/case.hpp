@@ -2,6 +2,8 @@
 #pragma once
 
 #include <stdexcept>
+#include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -35,9 +37,22 @@ struct Case {
 // Whether a parsed case generates its particles (a restart takes them from the checkpoint).
 enum class Particles { kGenerate, kNone };
 
+// What a case's particles may take: a ceiling on their count, and the host memory a
+// particle costs the run that reads the case. A case whose particles would not fit this
+// machine's memory is refused before they are made. Measured peaks (profiling/RESULTS.md,
+// sixteenth session): a CPU run 324 bytes a particle (obstacle3d, 4.8M), a GPU run 262
+// (96M, written snapshots included); a quarter more is asked for.
+struct ParticleBudget {
+  static constexpr double kCpuRunBytes = 405;
+  static constexpr double kGpuRunBytes = 330;
+  std::size_t max_particles = std::numeric_limits<std::size_t>::max();
+  double host_bytes_per_particle = kCpuRunBytes;
+};
+
 // Reads, validates and generates a case. overrides are "key=value" strings with
 // dotted keys ("fluid.size=[0.1,0.1,0.2]", "physics.sound_speed=15").
-Case load_case(const std::string& path, const std::vector<std::string>& overrides = {});
+Case load_case(const std::string& path, const std::vector<std::string>& overrides = {},
+               const ParticleBudget& budget = {});
 Case parse_case(const std::string& text, const std::string& path,
                 const std::vector<std::string>& overrides = {},
                 Particles particles = Particles::kGenerate);

@@ -116,12 +116,14 @@ struct Inputs {
 
 // The case of a fresh run, or the case and state stored in a checkpoint. --end-time
 // becomes an override so that it is kept in the case text and survives a restart.
-Inputs load_inputs(const RunOptions& opt) {
+Inputs load_inputs(const RunOptions& opt, Backend backend) {
   Inputs in;
   std::vector<std::string> overrides = opt.overrides;
   if (opt.end_time > 0) overrides.push_back("time.end=" + exact(opt.end_time));
   if (opt.restart.empty()) {
-    in.c = load_case(opt.case_path, overrides);
+    ParticleBudget budget;  // a GPU run keeps fewer host copies than the CPU's stages
+    if (backend == Backend::kCuda) budget.host_bytes_per_particle = ParticleBudget::kGpuRunBytes;
+    in.c = load_case(opt.case_path, overrides, budget);
     in.particles = std::move(in.c.particles);
     return in;
   }
@@ -901,7 +903,7 @@ int run_case(const RunOptions& opt, World& w) {
   Inputs in;
   const Backend backend = resolve_backend(opt.backend);
   if (!agree(w, attempt([&] {
-               in = load_inputs(opt);
+               in = load_inputs(opt, backend);
                in.c.physics = physics_for(backend, opt.solver, in.c.physics);
              })))
     return 2;

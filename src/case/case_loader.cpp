@@ -35,8 +35,6 @@ using casefile::Value;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kMaxParticleIndex = static_cast<double>(std::numeric_limits<std::int32_t>::max());
-// Host and device copies of every field plus neighbour search and output buffers.
-constexpr double kBytesPerParticle = 512;
 constexpr double kDefaultRadius = 2.1;
 
 struct Key {
@@ -813,30 +811,31 @@ std::string format_count(double v) {
 }
 
 // Refuses a case before generating it when its particles cannot fit.
-void check_particle_budget(const CaseReader& r, double count, std::size_t max_particles) {
+void check_particle_budget(const CaseReader& r, double count, const ParticleBudget& budget) {
   const Key key{"particles", "spacing"};
   constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
   const double memory = physical_memory_bytes();
   const std::string n = format_count(count) + " particles";
-  if (count * kBytesPerParticle > memory) {
+  const double bytes = budget.host_bytes_per_particle;
+  if (count * bytes > memory) {
     char sizes[96];
     std::snprintf(sizes, sizeof sizes, " need %.3g GiB, more than this machine's %.1f GiB",
-                  count / (kGiB / kBytesPerParticle), memory / kGiB);
+                  count / (kGiB / bytes), memory / kGiB);
     r.fail(key, *r.find(key), n + sizes);
   }
   if (count > kMaxParticleIndex) {
     r.fail(key, *r.find(key),
            n + ", more than the " + format_count(kMaxParticleIndex) + " that 32-bit indices allow");
   }
-  if (count > static_cast<double>(max_particles)) {
+  if (count > static_cast<double>(budget.max_particles)) {
     r.fail(key, *r.find(key),
-           n + ", more than the limit of " + format_count(static_cast<double>(max_particles)));
+           n + ", more than the limit of " + format_count(static_cast<double>(budget.max_particles)));
   }
 }
 
 // Interior lattice points per axis, refusing sizes whose particles could never fit.
 Index3 interior_points(const CaseReader& r, const Vec3d& interior, const PhysicsParams& p,
-                       long solid_layers, std::size_t max_particles) {
+                       long solid_layers, const ParticleBudget& budget) {
   const Key key{"tank", "interior"};
   Index3 n{1, 1, 1};
   double box_points = 1;  // a lower bound of the solid count when n is absurd
@@ -852,7 +851,7 @@ Index3 interior_points(const CaseReader& r, const Vec3d& interior, const Physics
     box_points *= points + 2.0 * static_cast<double>(solid_layers);
     if (!too_many) n[k] = static_cast<long>(points);
   }
-  if (too_many) check_particle_budget(r, box_points, max_particles);
+  if (too_many) check_particle_budget(r, box_points, budget);
   return n;
 }
 
@@ -883,7 +882,7 @@ void fluid_range(const CaseReader& r, int axis, double origin, double size, doub
 }
 
 // The tank and, with a [fluid] section (box_fluid), its block of water.
-TankLattice read_tank(const CaseReader& r, const PhysicsParams& p, std::size_t max_particles,
+TankLattice read_tank(const CaseReader& r, const PhysicsParams& p, const ParticleBudget& budget,
                       bool box_fluid) {
   const int dim = p.dim;
   const int vertical = dim - 1;
@@ -892,7 +891,7 @@ TankLattice read_tank(const CaseReader& r, const PhysicsParams& p, std::size_t m
   t.l0 = p.l0;
   t.wall_layers = r.integer({"tank", "wall_layers"}, kAtLeastOne, 1);
   const long layers = t.wall_layers + r.integer({"tank", "dummy_layers"}, kNonNegative, 2);
-  t.interior = interior_points(r, interior, p, layers, max_particles);
+  t.interior = interior_points(r, interior, p, layers, budget);
 
   for (int k = 0; k < dim; ++k) {
     t.solid_below[k] = layers;
@@ -1247,13 +1246,13 @@ void read_solids(const casefile::Document& doc, const PhysicsParams& p, CaseGeom
 }
 
 CaseGeometry read_geometry(const casefile::Document& doc, const CaseReader& r,
-                           const PhysicsParams& p, std::size_t max_particles) {
+                           const PhysicsParams& p, const ParticleBudget& budget) {
   CaseGeometry g;
   g.geo.lattice = {p.l0, p.dim, r.number({"particles", "lattice_offset"}, kUnitClosed, 0.0)};
   const bool box_fluid = doc.sections.count("fluid") > 0;
   if (doc.sections.count("tank") > 0) {
     if (!box_fluid && array_of(doc, "fluid").empty()) r.fail_missing({"fluid", "size"});
-    g.tank = read_tank(r, p, max_particles, box_fluid);
+    g.tank = read_tank(r, p, budget, box_fluid);
   } else if (box_fluid) {
     r.fail_missing({"tank", "interior"});
   }
@@ -1305,17 +1304,17 @@ Bounds to_bounds(const geometry::Aabb& b) {
 // Counts the particles of the geometry (refusing what cannot fit first), checks the
 // domain and, unless asked not to, generates them.
 // Returns the particle count of the first fluid region.
-std::size_t build_particles(const CaseReader& r, const CaseGeometry& g, std::size_t max_particles,
+std::size_t build_particles(const CaseReader& r, const CaseGeometry& g, const ParticleBudget& budget,
                             Particles particles, Case& c) {
   const PhysicsParams& p = c.physics;
-  if (g.tank) check_particle_budget(r, count_particles(*g.tank).total(), max_particles);
+  if (g.tank) check_particle_budget(r, count_particles(*g.tank).total(), budget);
   geometry::LatticeFill fill(g.geo);
   // Counting visits every lattice point of the blocks: refuse absurd ones on that bound.
   if (fill.points_bound() > 8.0 * kMaxParticleIndex)
-    check_particle_budget(r, fill.points_bound(), max_particles);
+    check_particle_budget(r, fill.points_bound(), budget);
   fill.count();
   check_blocks_not_empty(g, fill);
-  check_particle_budget(r, static_cast<double>(fill.total()), max_particles);
+  check_particle_budget(r, static_cast<double>(fill.total()), budget);
   const Bounds at = to_bounds(fill.particle_bounds());
   Bounds fallback = default_domain(fill.particle_bounds(), p.dim, p.l0);
   if (g.tank) {  // the [tank] default, grown where other solids reach beyond it
@@ -1338,7 +1337,7 @@ std::size_t build_particles(const CaseReader& r, const CaseGeometry& g, std::siz
 
 // [particles] file: the particles as given, instead of any generated geometry.
 void read_particles_from_file(const casefile::Document& doc, const CaseReader& r,
-                              std::size_t max_particles, Particles particles, Case& c) {
+                              const ParticleBudget& budget, Particles particles, Case& c) {
   const Key file_key{"particles", "file"};
   for (const char* section : {"tank", "fluid"})
     if (doc.sections.count(section) > 0)
@@ -1357,7 +1356,7 @@ void read_particles_from_file(const casefile::Document& doc, const CaseReader& r
   } catch (const ParticleFileError& e) {
     r.fail(file_key, *r.find(file_key), e.what());
   }
-  check_particle_budget(r, static_cast<double>(set.size()), max_particles);
+  check_particle_budget(r, static_cast<double>(set.size()), budget);
   geometry::Aabb at{{INFINITY, INFINITY, INFINITY}, {-INFINITY, -INFINITY, -INFINITY}};
   std::int16_t bodies = 0;
   for (std::size_t i = 0; i < set.size(); ++i) {
@@ -1399,9 +1398,9 @@ void set_column(std::size_t first_region_count, Case& c) {
 
 }  // namespace
 
-Case parse_case_limited(const std::string& text, const std::string& path,
-                        const std::vector<std::string>& overrides, std::size_t max_particles,
-                        Particles particles) {
+Case parse_case_budgeted(const std::string& text, const std::string& path,
+                         const std::vector<std::string>& overrides, const ParticleBudget& budget,
+                         Particles particles) {
   casefile::Document doc = casefile::parse(text, path);
   for (const std::string& setting : overrides) apply_override(doc, setting);
   const CaseReader r(doc);
@@ -1420,11 +1419,11 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   const Jitter jitter = read_jitter(r);
 
   if (r.find({"particles", "file"}) != nullptr) {
-    read_particles_from_file(doc, r, max_particles, particles, c);
+    read_particles_from_file(doc, r, budget, particles, c);
     return c;
   }
-  const CaseGeometry geometry = read_geometry(doc, r, c.physics, max_particles);
-  const std::size_t first_region = build_particles(r, geometry, max_particles, particles, c);
+  const CaseGeometry geometry = read_geometry(doc, r, c.physics, budget);
+  const std::size_t first_region = build_particles(r, geometry, budget, particles, c);
   if (hydrostatic_start && particles == Particles::kGenerate) {
     try {
       compress_to_hydrostatic(c.particles, c.physics);
@@ -1455,18 +1454,26 @@ Case parse_case_limited(const std::string& text, const std::string& path,
   return c;
 }
 
-Case parse_case(const std::string& text, const std::string& path,
-                const std::vector<std::string>& overrides, Particles particles) {
-  return parse_case_limited(text, path, overrides, std::numeric_limits<std::size_t>::max(),
-                            particles);
+Case parse_case_limited(const std::string& text, const std::string& path,
+                        const std::vector<std::string>& overrides, std::size_t max_particles,
+                        Particles particles) {
+  ParticleBudget budget;
+  budget.max_particles = max_particles;
+  return parse_case_budgeted(text, path, overrides, budget, particles);
 }
 
-Case load_case(const std::string& path, const std::vector<std::string>& overrides) {
+Case parse_case(const std::string& text, const std::string& path,
+                const std::vector<std::string>& overrides, Particles particles) {
+  return parse_case_budgeted(text, path, overrides, {}, particles);
+}
+
+Case load_case(const std::string& path, const std::vector<std::string>& overrides,
+               const ParticleBudget& budget) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CaseError(path + ": cannot open case file");
   std::ostringstream text;
   text << in.rdbuf();
-  return parse_case(text.str(), path, overrides);
+  return parse_case_budgeted(text.str(), path, overrides, budget, Particles::kGenerate);
 }
 
 }  // namespace mps

@@ -15,5 +15,9 @@ namespace mps {
 Case parse_case_limited(const std::string& text, const std::string& path,
                         const std::vector<std::string>& overrides, std::size_t max_particles,
                         Particles particles = Particles::kGenerate);
+// The same with the whole budget (load_case's).
+Case parse_case_budgeted(const std::string& text, const std::string& path,
+                         const std::vector<std::string>& overrides, const ParticleBudget& budget,
+                         Particles particles);
 
 }  // namespace mps
