@@ -1,9 +1,9 @@
 // Case files: a small TOML subset that describes a run and generates its particles.
 #pragma once
 
-#include <stdexcept>
 #include <cstddef>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <vector>
 

@@ -361,7 +361,8 @@ std::string stepping_text(Backend backend, const RunOptions& opt, const Solver& 
   if (backend != Backend::kCuda) return "";
   if (s.steps_on_gpu())
     return "stepping  on the GPU: a CUDA graph loops over the steps from one rebuild to the "
-           "next, up to 256 steps between host round trips (--host-steps: one launch a step)\n";
+           "next, up to 256 steps or half a second of them between host round trips (--host-steps: "
+           "one launch a step)\n";
   std::string why = "no CUDA graph loops in this driver (12.4 needed)";
   if (!opt.solver.steps_on_gpu) why = "--host-steps";
   if (!opt.solver.cuda_graphs) why = "--no-graphs";
@@ -629,13 +630,19 @@ class Run {
     if (!c_.run.probes.empty()) until = std::min(until, next_probe_ - eps);
     return until;
   }
-  // ... and stop at --steps, at the next checkpoint by steps, and after kStepsPerLaunch
-  // (signals and the checkpoint clock are checked between launches). One step a call
+  // ... and stop at --steps, at the next checkpoint by steps, and after kStepsPerLaunch or
+  // about kSecondsPerLaunch at the last steps' pace (signals and the checkpoint clock are
+  // checked between launches: a 400M-particle step takes over a second). One step a call
   // where the steps run from the host (the decomposition rebalances between steps).
   static constexpr long kStepsPerLaunch = 256;
+  static constexpr double kSecondsPerLaunch = 0.5;
   long step_budget() const {
     if (!s_.steps_on_gpu()) return 1;
     long budget = kStepsPerLaunch;
+    if (!times_.step_seconds.empty()) {
+      const double pace = std::max(1e-7, double(times_.step_seconds.back()));
+      budget = std::clamp(long(kSecondsPerLaunch / pace), 1L, kStepsPerLaunch);
+    }
     if (opt_.max_steps >= 0) budget = std::min(budget, opt_.max_steps - s_.step_count());
     if (const long every = opt_.checkpoint_every_steps; every > 0)
       budget = std::min(budget, every - s_.step_count() % every);

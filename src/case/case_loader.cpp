@@ -828,8 +828,9 @@ void check_particle_budget(const CaseReader& r, double count, const ParticleBudg
            n + ", more than the " + format_count(kMaxParticleIndex) + " that 32-bit indices allow");
   }
   if (count > static_cast<double>(budget.max_particles)) {
-    r.fail(key, *r.find(key),
-           n + ", more than the limit of " + format_count(static_cast<double>(budget.max_particles)));
+    r.fail(
+        key, *r.find(key),
+        n + ", more than the limit of " + format_count(static_cast<double>(budget.max_particles)));
   }
 }
 
@@ -1304,8 +1305,8 @@ Bounds to_bounds(const geometry::Aabb& b) {
 // Counts the particles of the geometry (refusing what cannot fit first), checks the
 // domain and, unless asked not to, generates them.
 // Returns the particle count of the first fluid region.
-std::size_t build_particles(const CaseReader& r, const CaseGeometry& g, const ParticleBudget& budget,
-                            Particles particles, Case& c) {
+std::size_t build_particles(const CaseReader& r, const CaseGeometry& g,
+                            const ParticleBudget& budget, Particles particles, Case& c) {
   const PhysicsParams& p = c.physics;
   if (g.tank) check_particle_budget(r, count_particles(*g.tank).total(), budget);
   geometry::LatticeFill fill(g.geo);
