@@ -370,7 +370,7 @@ StepsRun CudaBackend::run_steps(const StepRun& run, const std::function<void()>&
   s.limits = run.limits;
   s.skin = search_.skin();
   s.keeps_order = keeps_order(cfg_);
-  s.totals = reductions_d_.get() + 4;
+  s.totals = reductions_d_.get() + StepReductions::kLast;
   s.step_dt = dt_d_.get();
   s.time = run.time;
   s.dt = run.dt;

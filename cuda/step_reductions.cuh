@@ -18,6 +18,7 @@ namespace mps::cuda {
 struct StepReductions {
   // speed^2 bits, displacement^2 bits, inactive, blocks; then the last step's first three
   static constexpr int kWords = 7;
+  static constexpr int kLast = 4;  // where the last step's totals start
   unsigned int* d_acc = nullptr;
   volatile unsigned int* h_out = nullptr;  // mapped pinned host memory: the first three
   MPS_HD bool on() const { return d_acc != nullptr; }
@@ -53,7 +54,7 @@ __device__ void reduce_step(const StepReductions& r, real speed2, real disp2,
   for (int k = 0; k < 3; ++k) {
     const unsigned int total = atomicExch(r.d_acc + k, 0u);
     r.h_out[k] = total;
-    r.d_acc[4 + k] = total;
+    r.d_acc[StepReductions::kLast + k] = total;
   }
   atomicExch(r.d_acc + 3, 0u);
   __threadfence_system();

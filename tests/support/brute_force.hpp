@@ -70,6 +70,16 @@ inline bool within(const ParticleSet& p, std::size_t i, std::size_t j, double re
   return r2 > real(0) && r2 < re_r * re_r;
 }
 
+// Whether j lies so near the radius re of i that the solver's single-precision distance
+// may put it on either side (the SIMD passes fuse their products, -ffast-math): within
+// 1e-5 of re^2, some hundred times a float's rounding of the squared distance.
+inline bool near_radius(const ParticleSet& p, std::size_t i, std::size_t j, double re) {
+  const V3 a = to3(p.position[i]), b = to3(p.position[j]);
+  const double r2 = (b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) +
+                    (b[2] - a[2]) * (b[2] - a[2]);
+  return std::abs(r2 - re * re) <= 1e-5 * re * re;
+}
+
 inline bool momentum_neighbour(std::int8_t t) {
   return t == kFluid || t == kWall;
 }
@@ -134,17 +144,25 @@ inline std::vector<V3> oracle_viscosity(const ParticleSet& p, const PhysicsParam
   return out;
 }
 
-// Textbook: min(P_i, P_j over fluid and wall j within the gradient radius).
+// Textbook: min(P_i, P_j over fluid and wall j within the gradient radius); NaN (not
+// compared) where a pair within rounding of the radius could change it.
 inline std::vector<double> oracle_min_pressure(const ParticleSet& p, const PhysicsParams& prm) {
   const double re = prm.re_gradient * prm.l0;
   std::vector<double> out(p.size(), detail::kNaN);
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (p.type[i] != kFluid) continue;
     double m = p.pressure[i];
-    for (std::size_t j = 0; j < p.size(); ++j)
-      if (detail::momentum_neighbour(p.type[j]) && detail::within(p, i, j, re))
+    double near_least = detail::kNaN;  // the least pressure within rounding of re
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (!detail::momentum_neighbour(p.type[j])) continue;
+      if (detail::near_radius(p, i, j, re))
+        near_least = std::isnan(near_least) ? double(p.pressure[j])
+                                            : std::min(near_least, double(p.pressure[j]));
+      else if (detail::within(p, i, j, re))
         m = std::min(m, double(p.pressure[j]));
-    out[i] = m;
+    }
+    // Where such a pair could lower the least pressure, either answer is the solver's.
+    if (!(near_least < m)) out[i] = m;
   }
   return out;
 }
@@ -219,7 +237,8 @@ inline std::vector<V3> oracle_gradient(const ParticleSet& p, const PhysicsParams
 }
 
 // Textbook collision, Jacobi style: the velocity of fluid i after colliding with the
-// approaching fluid and wall particles closer than collision_distance (equal masses).
+// approaching fluid and wall particles closer than collision_distance (equal masses);
+// NaN (not compared) where an approaching pair lies within rounding of that distance.
 inline std::vector<V3> oracle_collision(const ParticleSet& p, const PhysicsParams& prm) {
   const double dist = prm.collision_distance * prm.l0;
   std::vector<V3> out(p.size(), {detail::kNaN, detail::kNaN, detail::kNaN});
@@ -227,17 +246,23 @@ inline std::vector<V3> oracle_collision(const ParticleSet& p, const PhysicsParam
     if (p.type[i] != kFluid) continue;
     const V3 ui = detail::to3(p.velocity[i]);
     V3 u = ui;
+    bool ambiguous = false;  // an approaching pair within rounding of the distance
     for (std::size_t j = 0; j < p.size(); ++j) {
-      if (!detail::momentum_neighbour(p.type[j]) || !detail::within(p, i, j, dist)) continue;
+      if (!detail::momentum_neighbour(p.type[j])) continue;
+      const bool in = detail::within(p, i, j, dist);
+      const bool near = detail::near_radius(p, i, j, dist);
+      if (!in && !near) continue;
       double r;
       const V3 d = detail::separation(p, i, j, r);
       const V3 uj = detail::to3(p.velocity[j]);
       const double f = (ui[0] - uj[0]) * d[0] + (ui[1] - uj[1]) * d[1] + (ui[2] - uj[2]) * d[2];
       if (f <= 0) continue;
+      ambiguous = ambiguous || near;
+      if (!in) continue;
       const double c = f * (1 + prm.restitution) * 0.5 / (r * r);
       for (int a = 0; a < 3; ++a) u[a] -= c * d[a];
     }
-    out[i] = u;
+    if (!ambiguous) out[i] = u;
   }
   return out;
 }
