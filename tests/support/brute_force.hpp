@@ -75,8 +75,8 @@ inline bool within(const ParticleSet& p, std::size_t i, std::size_t j, double re
 // 1e-5 of re^2, some hundred times a float's rounding of the squared distance.
 inline bool near_radius(const ParticleSet& p, std::size_t i, std::size_t j, double re) {
   const V3 a = to3(p.position[i]), b = to3(p.position[j]);
-  const double r2 = (b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) +
-                    (b[2] - a[2]) * (b[2] - a[2]);
+  const double r2 =
+      (b[0] - a[0]) * (b[0] - a[0]) + (b[1] - a[1]) * (b[1] - a[1]) + (b[2] - a[2]) * (b[2] - a[2]);
   return std::abs(r2 - re * re) <= 1e-5 * re * re;
 }
 
