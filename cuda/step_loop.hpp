@@ -4,7 +4,7 @@
 // (Proc 6, physics/time_step.hpp), runs the list's rebuild check and decides whether to
 // go on. The loop ends where a rebuild is due; the host then launches the graph that
 // rebuilds first (sort, list: the rebuild graph's launches) and loops on from there. A
-// rebuild stays outside the loop's body because conditional nodes inside it cost 5-15 us
+// rebuild stays outside the loop's body because conditional nodes inside it cost 5-17 us
 // each on an H100 (profiling/RESULTS.md), more than the host's round trip they would
 // save; so the GPU goes back to the host once a rebuild, not once a step.
 #pragma once
