@@ -212,12 +212,14 @@ void run_density_variants(const Case& c, const Options& o, Report& r) {
 
 // The first o.steps steps with one engine: wall clock per step (host syncs included),
 // GPU time per stage, sorts, and the GPU memory the solver holds.
-StepRun run_steps(const Case& c, const Options& o, const std::string& engine, bool graphs) {
+StepRun run_steps(const Case& c, const Options& o, const std::string& engine, bool graphs,
+                  bool one_copy) {
   StepRun run;
-  run.engine = engine + (graphs ? "" : ", no graphs");
+  run.engine = engine + (graphs ? "" : ", no graphs") + (one_copy ? ", one copy" : "");
   SolverOptions options;
   options.engine = engine;
   options.cuda_graphs = graphs;
+  options.one_copy = one_copy;
   options.profile_stages = true;  // the stage table
   const double free_before = bench::gpu_free_bytes();
   // The physics a run with this engine uses (its bucket skin where the case sets none).
@@ -366,12 +368,18 @@ void run_gpu(const Case& c, const Options& o, Report& r) {
   r.step_floor = step_floor_ms(r.count, r.ceilings);
   // The default engine beside the list it refines (lanes, the least pressure fused, the collision's
   // own list).
+  // With one copy of the fields too (the memory of the largest runs).
   const char* default_engine = find_engine(Backend::kCuda, "").name;
-  const std::pair<const char*, bool> runs[] = {{"thread", false},      {"thread", true},
-                                               {"list", false},        {"list", true},
-                                               {default_engine, true}, {"tile", true}};
-  for (const auto& [engine, graphs] : runs) {
-    r.step_runs.push_back(run_steps(c, o, engine, graphs));
+  struct Run {
+    const char* engine;
+    bool graphs, one_copy;
+  };
+  const Run runs[] = {{"thread", false, false},      {"thread", true, false},
+                      {"list", false, false},        {"list", true, false},
+                      {default_engine, true, false}, {default_engine, true, true},
+                      {"tile", true, false},         {"tile", true, true}};
+  for (const auto& [engine, graphs, one_copy] : runs) {
+    r.step_runs.push_back(run_steps(c, o, engine, graphs, one_copy));
     r.rows.push_back({"step",
                       "GPU whole step, engine " + r.step_runs.back().engine + " (wall clock)",
                       r.step_runs.back().step, r.step_floor});
