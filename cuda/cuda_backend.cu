@@ -351,10 +351,13 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
   graphs_[current_].launch(stages_key(current_), stream_, timer_, stages);
 }
 
-// Stage events cannot be nodes of a loop's body, so timed stages step from the host.
-bool CudaBackend::runs_steps() const {
+std::string CudaBackend::host_steps_reason() const {
   static const bool supported = StepLoop::supported();
-  return use_graphs_ && steps_on_gpu_ && !timer_.enabled() && supported;
+  if (timer_.enabled()) return "--profile-stages: stage events cannot be in a loop";
+  if (!use_graphs_) return "--no-graphs";
+  if (!steps_on_gpu_) return "--host-steps";
+  if (!supported) return "no CUDA graph loops in this driver (12.4 needed)";
+  return "";
 }
 
 // The loop stops where a rebuild is due; the next launch rebuilds first (StepLoop).
@@ -376,27 +379,25 @@ StepsRun CudaBackend::run_steps(const StepRun& run, const std::function<void()>&
   s.dt = run.dt;
   *h_dt_ = run.dt;
   dt_d_.upload(h_dt_, 1, stream_);
-  // Captured for the side given, as the host's launches would run there.
-  const int side_now = current_;
-  const auto on_side = [&](int side, const std::function<void()>& launches) {
-    current_ = side;
-    dt_on_device_ = true;
-    try {
-      launches();
-    } catch (...) {
-      current_ = side_now;
-      dt_on_device_ = false;
-      throw;
-    }
-    current_ = side_now;
-    dt_on_device_ = false;
-  };
   StepLoop::Launches launches;
   launches.rebuild = [&](int from) {
     search_.launch_rebuild(arrays_[from], arrays_[sorted_side(from)], n(), cfg_, stream_);
   };
   launches.in_place = one_copy_;
-  launches.stages = [&](int side) { on_side(side, stages); };
+  // Captured for the side given, as the host's launches would run there.
+  launches.stages = [&](int side) {
+    struct Restore {
+      CudaBackend& b;
+      int side;
+      ~Restore() {
+        b.current_ = side;
+        b.dt_on_device_ = false;
+      }
+    } restore{*this, current_};
+    current_ = side;
+    dt_on_device_ = true;
+    stages();
+  };
   for (bool rebuild = false;;) {
     const int from = current_;
     s.side = from;

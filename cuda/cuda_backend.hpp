@@ -48,7 +48,7 @@ class CudaBackend final : public StepBackend {
   void run_stages(const std::function<void()>& stages, double dt, bool replayable) override;
   // Several steps in one graph launch (step_loop.hpp): with graphs on, no stage events,
   // and SolverOptions::steps_on_gpu.
-  bool runs_steps() const override;
+  std::string host_steps_reason() const override;
   StepsRun run_steps(const StepRun& run, const std::function<void()>& stages) override;
   void stage_begin(Stage s) override { timer_.begin(s, stream_); }
   void stage_end(Stage s) override { timer_.end(s, stream_); }

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <vector>
 
+#include "graph_nodes.hpp"
+
 namespace mps::cuda {
 namespace {
 
@@ -32,44 +34,6 @@ __global__ void finish_step_kernel(StepLoopState* s, cudaGraphConditionalHandle 
   *s->step_dt = dt;
   s->due = !s->keeps_order || rebuild_needed(s->displacement, double(speed), dt, s->skin);
   cudaGraphSetConditional(loop, !s->fault && !s->due && s->time < s->until && s->steps < s->budget);
-}
-
-// Appends what `work` enqueues on `stream` to `graph` after `after`; returns the new leaves.
-std::vector<cudaGraphNode_t> append(cudaGraph_t graph, const std::vector<cudaGraphNode_t>& after,
-                                    cudaStream_t stream, const std::function<void()>& work) {
-  MPS_CUDA_CHECK(cudaStreamBeginCaptureToGraph(stream, graph, after.data(), nullptr, after.size(),
-                                               cudaStreamCaptureModeThreadLocal));
-  cudaGraph_t captured = nullptr;
-  try {
-    work();
-  } catch (...) {
-    cudaStreamEndCapture(stream, &captured);
-    throw;
-  }
-  cudaStreamCaptureStatus status{};
-  const cudaGraphNode_t* leaves = nullptr;
-  std::size_t count = 0;
-  MPS_CUDA_CHECK(
-      cudaStreamGetCaptureInfo(stream, &status, nullptr, nullptr, &leaves, nullptr, &count));
-  std::vector<cudaGraphNode_t> out(leaves, leaves + count);
-  MPS_CUDA_CHECK(cudaStreamEndCapture(stream, &captured));
-  return out;
-}
-
-// A conditional node of `graph` after `after`; its bodies (empty graphs) in `bodies`.
-cudaGraphNode_t add_conditional(cudaGraph_t graph, const std::vector<cudaGraphNode_t>& after,
-                                cudaGraphConditionalHandle handle,
-                                cudaGraphConditionalNodeType type, unsigned int size,
-                                cudaGraph_t* bodies) {
-  cudaGraphNodeParams params{};
-  params.type = cudaGraphNodeTypeConditional;
-  params.conditional.handle = handle;
-  params.conditional.type = type;
-  params.conditional.size = size;
-  cudaGraphNode_t node = nullptr;
-  MPS_CUDA_CHECK(cudaGraphAddNode(&node, graph, after.data(), nullptr, after.size(), &params));
-  for (unsigned int k = 0; k < size; ++k) bodies[k] = params.conditional.phGraph_out[k];
-  return node;
 }
 
 }  // namespace
@@ -120,14 +84,14 @@ void StepLoop::capture(Loop& loop, int side, bool rebuild, cudaStream_t stream,
     const int stages_side = rebuild && !launches.in_place ? 1 - side : side;
     std::vector<cudaGraphNode_t> leaves;
     if (rebuild)
-      leaves = append(graph, {}, stream, [&] {
+      leaves = capture_into(graph, {}, stream, [&] {
         launches.rebuild(side);
         rebuilt_kernel<<<1, 1, 0, stream>>>(s, stages_side, on);
         MPS_CUDA_LAUNCHED("step loop: after the rebuild");
       });
     cudaGraph_t body = nullptr;
     add_conditional(graph, leaves, on, cudaGraphCondTypeWhile, 1, &body);
-    append(body, {}, stream, [&] {
+    capture_into(body, {}, stream, [&] {
       launches.stages(stages_side);
       finish_step_kernel<<<1, 1, 0, stream>>>(s, on);
       MPS_CUDA_LAUNCHED("step loop: finish the step");

@@ -15,5 +15,6 @@ target_link_libraries(mpsflow-halo-volume PRIVATE mps_core)
 # The launch structures' own cost on the GPU (cuda/step_loop.hpp says what it decided).
 if(MPS_HAVE_CUDA)
   add_executable(graph-loop-cost graph_loop_cost.cu)
+  target_include_directories(graph-loop-cost PRIVATE ${CMAKE_SOURCE_DIR}/cuda)
   target_link_libraries(graph-loop-cost PRIVATE CUDA::cudart)
 endif()

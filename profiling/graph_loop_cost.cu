@@ -12,6 +12,8 @@
 #include <functional>
 #include <vector>
 
+#include "graph_nodes.hpp"
+
 namespace {
 
 void check(cudaError_t e, const char* what) {
@@ -38,34 +40,6 @@ struct Bench {
 
   void kernels(int k) const {
     for (int j = 0; j < k; ++j) touch<<<(kN + 255) / 256, 256, 0, stream>>>(data, kN);
-  }
-  std::vector<cudaGraphNode_t> append(cudaGraph_t g, const std::vector<cudaGraphNode_t>& after,
-                                      const std::function<void()>& work) const {
-    CHECK(cudaStreamBeginCaptureToGraph(stream, g, after.data(), nullptr, after.size(),
-                                        cudaStreamCaptureModeThreadLocal));
-    work();
-    cudaStreamCaptureStatus status{};
-    const cudaGraphNode_t* leaves = nullptr;
-    std::size_t count = 0;
-    CHECK(cudaStreamGetCaptureInfo(stream, &status, nullptr, nullptr, &leaves, nullptr, &count));
-    std::vector<cudaGraphNode_t> out(leaves, leaves + count);
-    cudaGraph_t same = nullptr;
-    CHECK(cudaStreamEndCapture(stream, &same));
-    return out;
-  }
-  static cudaGraphNode_t conditional(cudaGraph_t g, const std::vector<cudaGraphNode_t>& after,
-                                     cudaGraphConditionalHandle h,
-                                     cudaGraphConditionalNodeType type, unsigned size,
-                                     cudaGraph_t* bodies) {
-    cudaGraphNodeParams p{};
-    p.type = cudaGraphNodeTypeConditional;
-    p.conditional.handle = h;
-    p.conditional.type = type;
-    p.conditional.size = size;
-    cudaGraphNode_t node = nullptr;
-    CHECK(cudaGraphAddNode(&node, g, after.data(), nullptr, after.size(), &p));
-    for (unsigned k = 0; k < size; ++k) bodies[k] = p.conditional.phGraph_out[k];
-    return node;
   }
   static double now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -97,16 +71,17 @@ struct Bench {
     cudaGraphConditionalHandle on{};
     CHECK(cudaGraphConditionalHandleCreate(&on, g, 1, cudaGraphCondAssignDefault));
     cudaGraph_t body = nullptr;
-    conditional(g, {}, on, cudaGraphCondTypeWhile, 1, &body);
-    auto last = append(body, {}, [&] { kernels(k); });
+    mps::cuda::add_conditional(g, {}, on, cudaGraphCondTypeWhile, 1, &body);
+    auto last = mps::cuda::capture_into(body, {}, stream, [&] { kernels(k); });
     for (int s = 0; s < switches; ++s) {
       cudaGraphConditionalHandle which{};
       CHECK(cudaGraphConditionalHandleCreate(&which, g, 0, cudaGraphCondAssignDefault));
       cudaGraph_t sides[2] = {};
-      last = {conditional(body, last, which, cudaGraphCondTypeSwitch, 2, sides)};
-      for (cudaGraph_t side : sides) append(side, {}, [&] { kernels(k_inner); });
+      last = {mps::cuda::add_conditional(body, last, which, cudaGraphCondTypeSwitch, 2, sides)};
+      for (cudaGraph_t side : sides)
+        mps::cuda::capture_into(side, {}, stream, [&] { kernels(k_inner); });
     }
-    append(body, last, [&] { count_down<<<1, 1, 0, stream>>>(left, on); });
+    mps::cuda::capture_into(body, last, stream, [&] { count_down<<<1, 1, 0, stream>>>(left, on); });
     cudaGraphExec_t exec = nullptr;
     CHECK(cudaGraphInstantiate(&exec, g, 0));
     double us = 0;

@@ -119,6 +119,8 @@ class Solver {
   // to the same state bit for bit as step() by step().
   long advance(double until, long max_steps, double fault_speed);
   bool steps_on_gpu() const;
+  // Why the steps launch one by one from the host; "" where steps_on_gpu().
+  std::string host_steps_reason() const;
   // Number density and pressure at the current positions (initial and output states).
   void update_output_fields();
   // The current state on the host, in the solver's (bucket) order.

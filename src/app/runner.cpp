@@ -357,19 +357,13 @@ int omp_threads() {
 }
 
 // How the steps are launched, and why from the host where they are.
-std::string stepping_text(Backend backend, const RunOptions& opt, const Solver& s) {
+std::string stepping_text(Backend backend, const Solver& s) {
   if (backend != Backend::kCuda) return "";
-  if (s.steps_on_gpu())
+  const std::string why = s.host_steps_reason();
+  if (why.empty())
     return "stepping  on the GPU: a CUDA graph loops over the steps from one rebuild to the "
            "next, up to 256 steps or half a second of them between host round trips (--host-steps: "
            "one launch a step)\n";
-  std::string why = "no CUDA graph loops in this driver (12.4 needed)";
-  if (!opt.solver.steps_on_gpu) why = "--host-steps";
-  if (!opt.solver.cuda_graphs) why = "--no-graphs";
-  if (opt.solver.profile_stages) why = "--profile-stages: stage events cannot be in a loop";
-  if (!s.params().motions.empty()) why = "moving solids: their poses come from the host";
-  if (const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE"); ranks && std::atoi(ranks) > 1)
-    why = "decomposed: the halo exchanges between stages";
   return "stepping  one launch a step from the host (" + why + ")\n";
 }
 
@@ -942,7 +936,7 @@ int run_case(const RunOptions& opt, World& w) {
   const std::string head = run_summary(c, in.particles, s) +
                            ranks_text(w, c.run, part->describe(s)) +
                            output_path_text(w, share != nullptr) + "backend   " + s.backend_name() +
-                           "\n" + stepping_text(backend, opt, s) + gpu_sharing_text(backend);
+                           "\n" + stepping_text(backend, s) + gpu_sharing_text(backend);
   if (w.root()) {
     if (!opt.quiet) std::cout << head << std::flush;
     write_log_head(out, in.restart,

@@ -80,8 +80,14 @@ void Solver::step() {
   backend_->plan_next_step(dt_, moving);
 }
 
+std::string Solver::host_steps_reason() const {
+  if (hooks_ != nullptr) return "decomposed: the halo exchanges between stages";
+  if (!params_.motions.empty()) return "moving solids: their poses come from the host";
+  return backend_->host_steps_reason();
+}
+
 bool Solver::steps_on_gpu() const {
-  return hooks_ == nullptr && params_.motions.empty() && backend_->runs_steps();
+  return host_steps_reason().empty();
 }
 
 long Solver::advance(double until, long max_steps, double fault_speed) {

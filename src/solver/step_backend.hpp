@@ -93,9 +93,9 @@ class StepBackend {
   virtual void run_stages(const std::function<void()>& stages, double /*dt*/, bool /*replayable*/) {
     stages();
   }
-  // Whether run_steps() runs: the steps' sort, stages (`stages`, as run_stages takes
-  // them, with no hooks) and Proc 6 without the host (no moving solids).
-  virtual bool runs_steps() const { return false; }
+  // Why run_steps() cannot run the steps' sort, stages (`stages`, as run_stages takes
+  // them, with no hooks) and Proc 6 without the host (no moving solids); "" where it can.
+  virtual std::string host_steps_reason() const { return "the backend steps from the host"; }
   virtual StepsRun run_steps(const StepRun& /*run*/, const std::function<void()>& /*stages*/) {
     return {};
   }

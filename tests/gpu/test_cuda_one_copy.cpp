@@ -4,14 +4,13 @@
 // host, for the default engine and the leanest (tile), into the violent phase.
 #include <gtest/gtest.h>
 
-#include <cstring>
 #include <iostream>
 #include <string>
 
 #include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
-#include "solver/engine_table.hpp"
+#include "support/particle_compare.hpp"
 
 namespace mps {
 namespace {
@@ -22,18 +21,12 @@ std::unique_ptr<Solver> gpu_solver(const Case& c, const std::string& engine, boo
   o.engine = engine;
   o.one_copy = one_copy;
   o.steps_on_gpu = loop;
-  ParticleSet particles = c.particles;
-  return make_solver(Backend::kCuda, physics_for(Backend::kCuda, o, c.physics),
-                     std::move(particles), o, {});
+  return testing::gpu_solver(c, o);
 }
 
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
-}
+using CudaOneCopy = testing::GpuTest;
 
-TEST(CudaOneCopy, RunMatchesTwoCopiesBitForBit) {
-  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
+TEST_F(CudaOneCopy, RunMatchesTwoCopiesBitForBit) {
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
   constexpr long kSteps = 1200;
   for (const char* engine : {"", "tile"})
@@ -48,12 +41,7 @@ TEST(CudaOneCopy, RunMatchesTwoCopiesBitForBit) {
       EXPECT_EQ(one->time(), two->time());
       EXPECT_EQ(one->rebuild_count(), two->rebuild_count());
       const ParticleSet a = two->host_particles();
-      const ParticleSet& b = one->host_particles();
-      EXPECT_TRUE(same_bits(a.position, b.position));
-      EXPECT_TRUE(same_bits(a.velocity, b.velocity));
-      EXPECT_TRUE(same_bits(a.pressure, b.pressure));
-      EXPECT_TRUE(same_bits(a.id, b.id));
-      EXPECT_TRUE(same_bits(a.type, b.type));
+      EXPECT_EQ(testing::field_difference(a, one->host_particles()), "");
       std::cout << "  " << (*engine ? engine : "default") << (loop ? " loop" : " host") << ": "
                 << kSteps << " steps, " << one->rebuild_count() << " rebuilds\n";
     }

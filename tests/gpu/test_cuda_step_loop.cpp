@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
-#include <cstring>
 #include <iostream>
 #include <string>
 
@@ -17,6 +16,7 @@
 #include "mps/cuda_backend.hpp"
 #include "mps/solver.hpp"
 #include "solver/engine_table.hpp"
+#include "support/particle_compare.hpp"
 
 namespace mps {
 namespace {
@@ -25,14 +25,7 @@ std::unique_ptr<Solver> gpu_solver(const Case& c, const std::string& engine, boo
   SolverOptions o;
   o.engine = engine;
   o.steps_on_gpu = loop;
-  ParticleSet particles = c.particles;
-  return make_solver(Backend::kCuda, physics_for(Backend::kCuda, o, c.physics),
-                     std::move(particles), o, {});
-}
-
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+  return testing::gpu_solver(c, o);
 }
 
 struct LoopCase {
@@ -41,12 +34,7 @@ struct LoopCase {
   long steps;
 };
 
-class CudaStepLoop : public ::testing::TestWithParam<LoopCase> {
- protected:
-  void SetUp() override {
-    if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
-  }
-};
+class CudaStepLoop : public testing::GpuTest, public ::testing::WithParamInterface<LoopCase> {};
 
 TEST_P(CudaStepLoop, LaunchedLoopsMatchHostSteppedRunBitForBit) {
   const LoopCase& lc = GetParam();
@@ -68,11 +56,7 @@ TEST_P(CudaStepLoop, LaunchedLoopsMatchHostSteppedRunBitForBit) {
   EXPECT_EQ(loop->rebuild_count(), host->rebuild_count());
   EXPECT_EQ(loop->active_count(), host->active_count());
   const ParticleSet a = host->host_particles();
-  const ParticleSet& b = loop->host_particles();
-  EXPECT_TRUE(same_bits(a.position, b.position));
-  EXPECT_TRUE(same_bits(a.velocity, b.velocity));
-  EXPECT_TRUE(same_bits(a.pressure, b.pressure));
-  EXPECT_TRUE(same_bits(a.id, b.id));
+  EXPECT_EQ(testing::field_difference(a, loop->host_particles()), "");
   std::cout << "  " << lc.file << " " << lc.engine << ": " << done
             << " steps to t = " << loop->time() << " s, " << loop->rebuild_count() << " rebuilds\n";
 }
@@ -94,8 +78,9 @@ INSTANTIATE_TEST_SUITE_P(Cases, CudaStepLoop, ::testing::ValuesIn(kLoopCases), l
 
 // A rebuild inside a launch whose list comes out short stops the loop before the step's
 // stages; the host grows the list, and the run goes on as the host-stepped one does.
-TEST(CudaStepLoopLimits, ShortListInsideTheLoopGrowsAsFromTheHost) {
-  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
+using CudaStepLoopLimits = testing::GpuTest;
+
+TEST_F(CudaStepLoopLimits, ShortListInsideTheLoopGrowsAsFromTheHost) {
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
   auto host = gpu_solver(c, "", false);
   auto loop = gpu_solver(c, "", true);
@@ -111,12 +96,11 @@ TEST(CudaStepLoopLimits, ShortListInsideTheLoopGrowsAsFromTheHost) {
   EXPECT_EQ(loop->rebuild_count(), host->rebuild_count());
   EXPECT_EQ(loop->time(), host->time());
   const ParticleSet a = host->host_particles();
-  EXPECT_TRUE(same_bits(a.position, loop->host_particles().position));
+  EXPECT_EQ(testing::field_difference(a, loop->host_particles()), "");
 }
 
 // A launch stops at its time limit, its step budget and after a step that is too fast.
-TEST(CudaStepLoopLimits, StopsAtTimeBudgetAndFaultSpeed) {
-  if (cuda_device_count() == 0) GTEST_SKIP() << "no CUDA GPU found: GPU tests skipped";
+TEST_F(CudaStepLoopLimits, StopsAtTimeBudgetAndFaultSpeed) {
   const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml");
   auto s = gpu_solver(c, "", true);
   EXPECT_EQ(s->advance(1e9, 7, 1e9), 7);

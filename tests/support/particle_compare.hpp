@@ -4,10 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <memory>
 #include <string>
 
+#include "mps/case.hpp"
 #include "mps/cuda_backend.hpp"
 #include "mps/particles.hpp"
+#include "mps/solver.hpp"
+#include "solver/engine_table.hpp"
 
 namespace mps::testing {
 
@@ -24,6 +28,14 @@ inline std::string field_difference(const ParticleSet& a, const ParticleSet& b) 
       },
       a, b);
   return out;
+}
+
+// A CUDA solver on the case's particles with these options, and the physics a run with
+// them takes (the engine's bucket skin where the case sets none).
+inline std::unique_ptr<Solver> gpu_solver(const Case& c, const SolverOptions& o) {
+  ParticleSet particles = c.particles;
+  return make_solver(Backend::kCuda, physics_for(Backend::kCuda, o, c.physics),
+                     std::move(particles), o, {});
 }
 
 // Skips visibly where no GPU is found.
