@@ -81,6 +81,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.least_pressure_first = e.least_pressure_first;
   cfg.list_lanes = e.list_lanes;
   cfg.collision_list = e.collision_list;
+  cfg.list_interleaved = e.list_lanes > 1 && e.list_interleaved;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
   if ((cfg.engine == Engine::kWarp || cfg.list_lanes > 1) && cfg.block_size % 32 != 0)
@@ -168,6 +169,7 @@ void CudaBackend::set_engine(const EngineConfig& cfg) {
   search_.engine_changed(cfg_);
   const bool short_list = cfg_.engine == Engine::kList && cfg_.collision_list && collision_;
   search_.set_collision_distance(short_list ? k_.collision_distance : real(0));
+  search_.set_list_lanes(cfg_.list_interleaved ? cfg_.list_lanes : 1);
 }
 
 // The host state into the current device arrays; the search sorts before the next step.

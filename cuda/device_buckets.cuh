@@ -4,19 +4,31 @@
 
 #include <cuda_runtime.h>
 
+#include <cstddef>
+
 #include "solver/engine_table.hpp"
 
 namespace mps::cuda {
 
+// Where entry k of particle i lies in a list of `lanes` interleaved lanes (pitch: the
+// particles): row k / lanes, at i lanes + k % lanes. With one lane, entry k is at
+// k pitch + i (coalesced over consecutive particles, the walk of a thread a particle);
+// with the lanes of the engine's walk, the 4 lanes of 8 consecutive particles read one
+// contiguous 64-byte run of a row at each step instead of 16 bytes of 4 rows.
+MPS_HD std::size_t list_slot(int pitch, int lanes, int i, int k) {
+  return (std::size_t(k / lanes) * std::size_t(pitch) + std::size_t(i)) * std::size_t(lanes) +
+         std::size_t(k % lanes);
+}
+
 // A neighbour list on the device: particle i's k-th neighbour (k < count[i]) is entry
-// k * pitch + i (coalesced over consecutive particles): the particle number itself in
-// index, or, in the compact form, its offset j - i in offset (half the bytes; used
-// when every offset fits 16 bits).
+// list_slot(pitch, lanes, i, k): the particle number itself in index, or, in the compact
+// form, its offset j - i in offset (half the bytes; used when every offset fits 16 bits).
 struct DeviceList {
   const int* count = nullptr;
   const int* index = nullptr;
   const short* offset = nullptr;
   int pitch = 0;
+  int lanes = 1;  // the interleave (EngineEntry::list_interleaved: the engine's lanes)
 };
 
 __device__ __forceinline__ int list_neighbour(int, int stored) {
@@ -72,13 +84,15 @@ struct EngineConfig {
   bool least_pressure_first = false;  // see EngineEntry
   int list_lanes = 1;                 // see EngineEntry
   bool collision_list = false;        // see EngineEntry
+  bool list_interleaved = false;      // see EngineEntry
 };
 
 // Everything of the configuration that chooses a pass's kernels, in one number (a
 // captured step replays only while it is the same).
 inline int launch_variant(const EngineConfig& cfg) {
   return int(cfg.engine) +
-         16 * (cfg.list_lanes + 16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list)));
+         16 * (cfg.list_lanes + 16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list) +
+                                      4 * int(cfg.list_interleaved)));
 }
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:

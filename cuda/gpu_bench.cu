@@ -238,7 +238,7 @@ GpuLists gpu_neighbour_lists(Solver& solver, ListBuilder builder, bool compact) 
     std::vector<std::vector<std::int64_t>> neighbours(n);
     for (std::size_t i = 0; i < n; ++i)
       for (int k = 0; k < std::min(count[i], capacity); ++k) {
-        const std::size_t e = i + std::size_t(k) * std::size_t(v.pitch);
+        const std::size_t e = cuda::list_slot(v.pitch, v.lanes, int(i), k);
         const std::size_t j =
             lists.compact ? std::size_t(long(i) + offset[e]) : std::size_t(index[e]);
         neighbours[i].push_back(lists.ids[j]);

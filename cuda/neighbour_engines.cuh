@@ -201,6 +201,7 @@ __device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc
   for (; k < n; k += step, next += stride) t.add(acc, self, t.other(list_neighbour(i, *next)));
 }
 
+// One lane a particle: the list's interleave is 1 (the engine's lanes).
 template <int kBatch, class Entry, class Term>
 __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
@@ -214,7 +215,9 @@ __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
 // kLanes lanes per particle: lane l of a particle's group walks its entries l, l + kLanes,
 // ..., and the group combines its sums by warp shuffles. The same list then has kLanes
 // times the loads in flight, and a pass over the fluid alone fills more of the GPU's
-// threads. Every lane reaches the shuffles (no early return). Lane 0 finishes.
+// threads. Every lane reaches the shuffles (no early return). Lane 0 finishes. The list's
+// interleave is 1 or kLanes (list_slot): either way a lane's next entry lies kLanes pitch
+// further.
 template <int kBatch, int kLanes, class Entry, class Term>
 __device__ __forceinline__ void lanes_pass(const Term& term, const DeviceBuckets& g,
                                            const Entry* entries, int i, int lane, bool mine) {
@@ -222,7 +225,7 @@ __device__ __forceinline__ void lanes_pass(const Term& term, const DeviceBuckets
   typename Term::Self self{};
   if (mine) self = term.self(i);
   typename Term::Acc acc{};
-  const Entry* next = entries + (mine ? i + std::size_t(lane) * g.list.pitch : 0);
+  const Entry* next = entries + (mine ? list_slot(g.list.pitch, g.list.lanes, i, lane) : 0);
   walk_list<kBatch>(term, acc, self, i, next, lane, n, kLanes,
                     std::size_t(kLanes) * std::size_t(g.list.pitch));
   for (int m = 1; m < kLanes; m <<= 1) shuffle_combine(acc, m);

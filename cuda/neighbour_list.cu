@@ -12,7 +12,6 @@ constexpr int kBlock = 128;
 // Shared memory a block may take without opting in (the staged builder's limit): 128
 // threads x 128 16-bit entries = 32 KiB fits, the 32-bit form at that capacity does not.
 constexpr std::size_t kStagingLimit = 48 * 1024;
-constexpr int kStats = ListFit::kStats;
 
 __device__ __forceinline__ void store(int* entry, int, int j, int*) {
   *entry = j;
@@ -32,7 +31,7 @@ __device__ __forceinline__ void store(short* entry, int i, int j, int* too_far) 
 template <class Entry>
 struct ListAppend {
   Entry* entries;
-  int pitch, capacity;
+  int pitch, lanes, capacity;  // entry k of particle i at list_slot(pitch, lanes, i, k)
   real radius2;
   int* too_far;
   bool dummies;  // whether dummy particles get lists (needs_neighbours)
@@ -46,22 +45,24 @@ struct ListAppend {
     const auto type = static_cast<std::int8_t>(self.w);
     return has_own_density(type) || (dummies && type == kDummy);
   }
-  // Into i's list in place: entries[i + k pitch].
+  // Into i's list in place.
   __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
                                              int& found) const {
-    to(entries + i, pitch, i, self, j, o, found);
+    if (lists_of(i, self, j, o) & kInList) put(entries, capacity, i, j, found);
   }
   // Into i's list and its short list in place (near_found counts the short list's).
   __device__ __forceinline__ void operator()(int i, const Vec4& self, int j, const Vec4& o,
                                              int& found, int& near_found) const {
     const int in = lists_of(i, self, j, o);
-    if (in & kInList) put(entries + i, pitch, capacity, i, j, found);
-    if (in & kInNearList) put(near_entries + i, pitch, near_capacity, i, j, near_found);
+    if (in & kInList) put(entries, capacity, i, j, found);
+    if (in & kInNearList) put(near_entries, near_capacity, i, j, near_found);
   }
   // Into a list whose k-th entry is first[k stride] (a block's staging in shared memory).
   __device__ __forceinline__ void to(Entry* first, int stride, int i, const Vec4& self, int j,
                                      const Vec4& o, int& found) const {
-    if (lists_of(i, self, j, o) & kInList) put(first, stride, capacity, i, j, found);
+    if (!(lists_of(i, self, j, o) & kInList)) return;
+    if (found < capacity) store(first + std::size_t(found) * stride, i, j, too_far);
+    ++found;
   }
   // Which of i's lists candidate j (at o) belongs in: kInList, with kInNearList too where
   // it is within the short list's radius; 0: neither.
@@ -73,10 +74,14 @@ struct ListAppend {
   }
   // j as entry `slot` of i's list (or short list), if within its capacity.
   __device__ __forceinline__ void put_at(int i, int slot, int j) const {
-    put(entries + i, pitch, capacity, i, j, slot);
+    put(entries, capacity, i, j, slot);
   }
   __device__ __forceinline__ void put_near_at(int i, int slot, int j) const {
-    put(near_entries + i, pitch, near_capacity, i, j, slot);
+    put(near_entries, near_capacity, i, j, slot);
+  }
+  // Entry k of i's list.
+  __device__ __forceinline__ Entry& at(int i, int k) const {
+    return entries[list_slot(pitch, lanes, i, k)];
   }
 
  private:
@@ -84,10 +89,9 @@ struct ListAppend {
     const real dx = o.x - self.x, dy = o.y - self.y, dz = o.z - self.z;
     return dx * dx + dy * dy + dz * dz;
   }
-  // Entry `found` of a list whose k-th entry is first[k stride], if within `cap`.
-  __device__ __forceinline__ void put(Entry* first, int stride, int cap, int i, int j,
-                                      int& found) const {
-    if (found < cap) store(first + std::size_t(found) * stride, i, j, too_far);
+  // Entry `found` of i's list (or short list) in `base`, if within `cap`.
+  __device__ __forceinline__ void put(Entry* base, int cap, int i, int j, int& found) const {
+    if (found < cap) store(base + list_slot(pitch, lanes, i, found), i, j, too_far);
     ++found;
   }
 };
@@ -229,8 +233,7 @@ __global__ void build_list_by_threads_staged_kernel(const Vec4* pos4, DeviceBuck
         append.to(staged + threadIdx.x, int(blockDim.x), i, self, j, o, hits);
       });
   const int kept = min(found, append.capacity);
-  for (int k = 0; k < kept; ++k)
-    append.entries[i + std::size_t(k) * append.pitch] = staged[k * blockDim.x + threadIdx.x];
+  for (int k = 0; k < kept; ++k) append.at(i, k) = staged[k * blockDim.x + threadIdx.x];
   record_most(found, stats);
 }
 
@@ -336,20 +339,22 @@ void NeighbourList::Entries::resize(int n, bool compact) {
   offset.resize(compact ? size : 0);
 }
 
-DeviceList NeighbourList::Entries::view(bool compact, int pitch) const {
-  return {count.get(), compact ? nullptr : index.get(), compact ? offset.get() : nullptr, pitch};
+DeviceList NeighbourList::Entries::view(bool compact, int pitch, int lanes) const {
+  return {count.get(), compact ? nullptr : index.get(), compact ? offset.get() : nullptr, pitch,
+          lanes};
 }
 
 DeviceList NeighbourList::view() const {
-  return list_.view(compact_, pitch_);
+  return list_.view(compact_, pitch_, lanes_);
 }
 
 DeviceList NeighbourList::near_view() const {
-  return near_radius_ > 0 ? near_.view(compact_, pitch_) : DeviceList{};
+  return near_radius_ > 0 ? near_.view(compact_, pitch_, lanes_) : DeviceList{};
 }
 
 void NeighbourList::prepare(int n, bool compact) {
   pitch_ = n;
+  lanes_ = asked_lanes_;
   if (compact != asked_compact_) compact_ = compact;  // a new request: try the compact form
   asked_compact_ = compact;
   list_.resize(n, compact_);
@@ -362,6 +367,7 @@ void NeighbourList::launch_as(const ParticleView& p, const DeviceBuckets& g, rea
   const bool near = near_radius_ > 0;
   const ListAppend<Entry> append{list_.at<Entry>(),
                                  g.num_particles,
+                                 lanes_,
                                  list_.capacity,
                                  radius * radius,
                                  stats_.get() + 1,

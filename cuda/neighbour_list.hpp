@@ -65,6 +65,10 @@ class NeighbourList {
   void set_lists_dummies(bool on) { dummies_ = on; }
   bool lists_dummies() const { return dummies_; }
 
+  // The entries' interleave (DeviceList::lanes) from the next build.
+  void set_lanes(int lanes) { asked_lanes_ = lanes; }
+  int lanes() const { return asked_lanes_; }
+
   DeviceList view() const;
   // The short list (count nullptr where there is none).
   DeviceList near_view() const;
@@ -84,14 +88,14 @@ class NeighbourList {
 
  private:
   // One list's storage: a count per particle and up to `capacity` entries each, entry k of
-  // particle i at i + k pitch, as 16-bit offsets (compact) or 32-bit indices; only the
-  // form in use holds memory.
+  // particle i at list_slot(pitch, lanes, i, k), as 16-bit offsets (compact) or 32-bit
+  // indices; only the form in use holds memory.
   struct Entries {
     int capacity;
     DeviceBuffer<int> count, index;
     DeviceBuffer<short> offset;
     void resize(int n, bool compact);  // for n particles (0: none)
-    DeviceList view(bool compact, int pitch) const;
+    DeviceList view(bool compact, int pitch, int lanes) const;
     const void* data(bool compact) const {
       return compact ? static_cast<const void*>(offset.get()) : index.get();
     }
@@ -111,7 +115,9 @@ class NeighbourList {
   void launch_as(const ParticleView& p, const DeviceBuckets& g, real radius, ListBuilder builder,
                  cudaStream_t stream);
 
+  static constexpr int kStats = ListFit::kStats;
   Entries list_{kInitialCapacity, {}, {}, {}}, near_{kInitialNearCapacity, {}, {}, {}};
+  int asked_lanes_ = 1, lanes_ = 1;  // the interleave asked for, and prepared
   int pitch_ = 0;
   real near_radius_ = 0;
   bool compact_ = false, asked_compact_ = false, dummies_ = true;

@@ -84,7 +84,8 @@ StageGraph::Key NeighbourSearch::rebuild_key(const DeviceParticles& from, int n,
                                              const EngineConfig& cfg) const {
   const bool listed = cfg.engine == Engine::kList;
   // The engine and the list builder in one number: both choose the captured launches.
-  const int launches = kListBuilders * int(cfg.engine) + int(cfg.list_builder);
+  const int launches =
+      kListBuilders * (int(cfg.engine) + 16 * list_.lanes()) + int(cfg.list_builder);
   StageGraph::Key key{from.position.get(),
                       listed ? list_.entries() : nullptr,
                       n,
@@ -105,6 +106,12 @@ void NeighbourSearch::set_collision_distance(real distance) {
   if (near == list_.near_radius()) return;
   list_.set_near_radius(near);
   list_stale_ = true;  // built again with (or without) the short list before its next use
+}
+
+void NeighbourSearch::set_list_lanes(int lanes) {
+  if (lanes == list_.lanes()) return;
+  list_.set_lanes(lanes);
+  list_stale_ = true;
 }
 
 ParticleView NeighbourSearch::sorted_view(DeviceParticles& to, int n) {

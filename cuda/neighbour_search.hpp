@@ -68,6 +68,8 @@ class NeighbourSearch {
   // The collision's short list of the pairs within `distance` plus the skin (the closest
   // they can have been at the last sort), built with the list; 0: none.
   void set_collision_distance(real distance);
+  // The lists' interleave (DeviceList::lanes), from the next build.
+  void set_list_lanes(int lanes);
 
   DeviceBuckets buckets(int n) const;
   // Positions at the last sort (the displacement reduction), nullptr unless listed.

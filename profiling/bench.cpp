@@ -165,7 +165,7 @@ bool same_list_passes(const EngineEntry& e, const EngineEntry& f) {
   return e.backend == f.backend && e.engine == Engine::kList && f.engine == Engine::kList &&
          e.list_batch == f.list_batch && e.list_compact == f.list_compact &&
          e.list_lanes == f.list_lanes && e.least_pressure_first == f.least_pressure_first &&
-         e.collision_list == f.collision_list;
+         e.collision_list == f.collision_list && e.list_interleaved == f.list_interleaved;
 }
 
 // Passes timed once, under the name of the table's first engine with them.

@@ -81,6 +81,11 @@ struct EngineEntry {
   // default, list-lanes4-fusedmin-collision, has it: its median step of the full dam
   // break is 8.5 % shorter than list-lanes4-fusedmin's (H100, fourteenth session).
   bool collision_list = false;
+  // List engine (with lanes): the lists' entries interleaved lane by lane (list_slot in
+  // cuda/device_buckets.cuh), so that the lanes of consecutive particles read contiguous
+  // runs. The default, list-lanes4-fusedmin-collision-interleaved, has it: the full dam
+  // break's steps took 4.48-4.50 s against 4.75-4.76 s without (H100, seventeenth session).
+  bool list_interleaved = false;
 };
 
 inline constexpr EngineEntry kEngines[] = {
@@ -119,9 +124,12 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4-fusedmin", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.2,
      "list-lanes4, the least pressure found by the gradient pass's first walk", kDefaultListBuilder,
      true, 4},
-    {"list-lanes4-fusedmin-collision", Backend::kCuda, Engine::kList, 128, 4, true, true, 0.3,
+    {"list-lanes4-fusedmin-collision", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
      "list-lanes4-fusedmin, the collision over a short list of its own", ListBuilder::kRowsWhenFew,
      true, 4, false, true},
+    {"list-lanes4-fusedmin-collision-interleaved", Backend::kCuda, Engine::kList, 128, 4, true,
+     true, 0.3, "list-lanes4-fusedmin-collision, the lists interleaved lane by lane",
+     ListBuilder::kRowsWhenFew, true, 4, false, true, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3, "list-lanes4-fusedmin-collision, its lists always built by a thread a particle",
      ListBuilder::kThreads, true, 4, false, true},

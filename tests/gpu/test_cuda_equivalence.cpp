@@ -279,7 +279,8 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   c.physics.bucket_skin = find_engine(Backend::kCuda, "list").bucket_skin;
   c.physics.bucket_skin_given = true;
   for (const char* engine :
-       {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision", "tile"}) {
+       {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision",
+        "list-lanes4-fusedmin-collision-interleaved", "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;
