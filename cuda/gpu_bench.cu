@@ -154,7 +154,8 @@ class SpareSearch {
   explicit SpareSearch(cuda::CudaBackend& gpu)
       : gpu_(gpu), n_(int(gpu.device_particles().pos4.size())), search_(gpu.grid(), 0) {
     search_.resize(n_);
-    search_.list().set_lists_dummies(gpu.search().list().lists_dummies());  // as the solver
+    search_.list().set_lists_dummies(gpu.search().list().lists_dummies());  // as the solver's
+    search_.set_list_lanes(gpu.search().list().lanes());                    // lists
     cfg_.engine = Engine::kList;
   }
   void sort() { search_.sort(gpu_.device_particles(), n_, stream()); }

@@ -10,7 +10,8 @@ namespace {
 
 constexpr int kBlock = 128;
 // Shared memory a block may take without opting in (the staged builder's limit): 128
-// threads x 128 16-bit entries = 32 KiB fits, the 32-bit form at that capacity does not.
+// threads x (128 + 32) 16-bit entries = 40 KiB fits, the 32-bit form at that capacity does
+// not.
 constexpr std::size_t kStagingLimit = 48 * 1024;
 
 __device__ __forceinline__ void store(int* entry, int, int j, int*) {
@@ -57,12 +58,27 @@ struct ListAppend {
     if (in & kInList) put(entries, capacity, i, j, found);
     if (in & kInNearList) put(near_entries, near_capacity, i, j, near_found);
   }
-  // Into a list whose k-th entry is first[k stride] (a block's staging in shared memory).
-  __device__ __forceinline__ void to(Entry* first, int stride, int i, const Vec4& self, int j,
-                                     const Vec4& o, int& found) const {
-    if (!(lists_of(i, self, j, o) & kInList)) return;
-    if (found < capacity) store(first + std::size_t(found) * stride, i, j, too_far);
+  // Entry `found` of a list whose k-th entry is first[k stride] (a block's staging in
+  // shared memory), if within `cap`.
+  __device__ __forceinline__ void stage(Entry* first, int stride, int cap, int i, int j,
+                                        int& found) const {
+    if (found < cap) store(first + std::size_t(found) * stride, i, j, too_far);
     ++found;
+  }
+  // The first `kept` staged entries (entry k at staged[k stride]) into i's list (or short
+  // list) in `base`. Interleaved by 4, entries 4m .. 4m + 3 are contiguous: one vector
+  // store each, so that a warp's stores are one contiguous run.
+  __device__ __forceinline__ void flush(Entry* base, const Entry* staged, int stride, int cap,
+                                        int i, int kept) const {
+    using Four = std::conditional_t<std::is_same_v<Entry, short>, short4, int4>;
+    if (lanes != 4 || cap % 4 != 0) {
+      for (int k = 0; k < kept; ++k) base[list_slot(pitch, lanes, i, k)] = staged[k * stride];
+      return;
+    }
+    const auto at = [&](int k) { return k < kept ? staged[k * stride] : Entry(0); };
+    for (int k = 0; k < kept; k += 4)
+      *reinterpret_cast<Four*>(base + list_slot(pitch, lanes, i, k)) =
+          Four{at(k), at(k + 1), at(k + 2), at(k + 3)};
   }
   // Which of i's lists candidate j (at o) belongs in: kInList, with kInNearList too where
   // it is within the short list's radius; 0: neither.
@@ -215,26 +231,39 @@ __global__ void build_list_by_rows_kernel(const Vec4* pos4, DeviceBuckets g,
 }
 
 // The thread builder with each block's lists staged in shared memory (entry k of thread
-// t at staged[k blockDim + t]) and written out row by row afterwards: the walk's hits
-// come at different k on different threads, so storing them in place scatters one short
-// store per entry over n-strided rows; written out by k, a warp's stores are one
-// contiguous run. Needs blockDim x capacity entries of shared memory (kStagingLimit);
-// built without it otherwise. Engine list-staged: no faster than in place on an H100
-// (6.18 s against 6.18 s over the full dam break, profiling/RESULTS.md).
-template <class Entry>
+// t at staged[k blockDim + t], the short list's after the list's) and written out
+// afterwards: the walk's hits come at different k on different threads, so storing them in
+// place scatters one short store per entry; written out by k, a warp's stores are
+// contiguous runs (ListAppend::flush). Needs blockDim x (capacity + the short list's)
+// entries of shared memory (kStagingLimit); built in place otherwise. The default engine's
+// build where the particles fill the GPU: at 225k particles (H100) 0.25 ms against the
+// threads builder's 0.36 ms with the short list (profiling/RESULTS.md, seventeenth session).
+template <class Entry, bool kNear>
 __global__ void build_list_by_threads_staged_kernel(const Vec4* pos4, DeviceBuckets g,
                                                     ListAppend<Entry> append, int* count,
-                                                    int* stats) {
+                                                    int* near_count, int* stats) {
+  using Append = ListAppend<Entry>;
   extern __shared__ __align__(16) unsigned char staging_bytes[];
-  Entry* staged = reinterpret_cast<Entry*>(staging_bytes);
+  const int stride = int(blockDim.x);
+  Entry* staged = reinterpret_cast<Entry*>(staging_bytes) + threadIdx.x;
+  Entry* near_staged = staged + std::size_t(append.capacity) * blockDim.x;
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
+  int near_found = 0;
   const int found = walk_particle(
       pos4, g, append, i, count, [&](const Vec4& self, int j, const Vec4& o, int& hits) {
-        append.to(staged + threadIdx.x, int(blockDim.x), i, self, j, o, hits);
+        const int in = append.lists_of(i, self, j, o);
+        if (in & Append::kInList) append.stage(staged, stride, append.capacity, i, j, hits);
+        if (kNear && (in & Append::kInNearList))
+          append.stage(near_staged, stride, append.near_capacity, i, j, near_found);
       });
-  const int kept = min(found, append.capacity);
-  for (int k = 0; k < kept; ++k) append.at(i, k) = staged[k * blockDim.x + threadIdx.x];
+  append.flush(append.entries, staged, stride, append.capacity, i, min(found, append.capacity));
   record_most(found, stats);
+  if constexpr (kNear) {
+    const int near_kept = min(near_found, append.near_capacity);
+    if (i < g.num_particles) near_count[i] = near_kept;
+    append.flush(append.near_entries, near_staged, stride, append.near_capacity, i, near_kept);
+    record_most(near_found, stats + 2);
+  }
 }
 
 // One block per bucket tile (bucket_tiles.cuh): the tile's 9 neighbour rows of
@@ -284,24 +313,29 @@ void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& 
   const bool rows = builder == ListBuilder::kRows;
   if (near && !writes_short_list(builder))
     throw std::logic_error("neighbour list: a short list needs the threads or rows builder");
+  const int blocks = (n + kBlock - 1) / kBlock;
+  const std::size_t staging =
+      std::size_t(kBlock) * (append.capacity + (near ? append.near_capacity : 0)) * sizeof(Entry);
   if (rows && near) {
     launch_rows_builder<Entry, true>(pos4, g, append, count, near_count, stats, stream);
   } else if (rows) {
     launch_rows_builder<Entry, false>(pos4, g, append, count, nullptr, stats, stream);
-  } else if (near) {
-    build_list_by_threads_kernel<Entry, true><<<(n + kBlock - 1) / kBlock, kBlock, 0, stream>>>(
-        pos4, g, append, count, near_count, stats);
   } else if (builder == ListBuilder::kTiles) {
     MPS_CUDA_CHECK(cudaMemsetAsync(count, 0, std::size_t(n) * sizeof(int), stream));
     build_list_by_tiles_kernel<<<g.tiles.max_count, kBlock, tile_staging_bytes<Vec4>(), stream>>>(
         pos4, g, append, count, stats);
-  } else if (const std::size_t staging = std::size_t(kBlock) * append.capacity * sizeof(Entry);
-             builder == ListBuilder::kStagedThreads && staging <= kStagingLimit) {
-    build_list_by_threads_staged_kernel<<<(n + kBlock - 1) / kBlock, kBlock, staging, stream>>>(
-        pos4, g, append, count, stats);
-  } else {  // lists too long to stage in the default 48 KiB: stored in place
+  } else if (builder == ListBuilder::kStagedThreads && staging <= kStagingLimit && near) {
+    build_list_by_threads_staged_kernel<Entry, true>
+        <<<blocks, kBlock, staging, stream>>>(pos4, g, append, count, near_count, stats);
+  } else if (builder == ListBuilder::kStagedThreads && staging <= kStagingLimit) {
+    build_list_by_threads_staged_kernel<Entry, false>
+        <<<blocks, kBlock, staging, stream>>>(pos4, g, append, count, nullptr, stats);
+  } else if (near) {  // the threads builder, or lists too long to stage in the default 48 KiB
+    build_list_by_threads_kernel<Entry, true>
+        <<<blocks, kBlock, 0, stream>>>(pos4, g, append, count, near_count, stats);
+  } else {
     build_list_by_threads_kernel<Entry, false>
-        <<<(n + kBlock - 1) / kBlock, kBlock, 0, stream>>>(pos4, g, append, count, nullptr, stats);
+        <<<blocks, kBlock, 0, stream>>>(pos4, g, append, count, nullptr, stats);
   }
   MPS_CUDA_LAUNCHED("neighbour list");
 }
@@ -324,7 +358,7 @@ NeighbourList::NeighbourList() {
 
 ListBuilder NeighbourList::builder_for(ListBuilder builder, int n) const {
   if (builder != ListBuilder::kRowsWhenFew) return builder;
-  return n < few_particles_ ? ListBuilder::kRows : ListBuilder::kThreads;
+  return n < few_particles_ ? ListBuilder::kRows : ListBuilder::kStagedThreads;
 }
 
 NeighbourList::~NeighbourList() {

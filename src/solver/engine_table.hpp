@@ -23,23 +23,23 @@ enum class Engine {
 
 // How the list engine builds its lists after a sort (cuda/neighbour_list.cu): a thread
 // per particle over its 9 bucket rows, the same with each block's lists staged in shared
-// memory and written out row by row, a block per bucket tile staged in shared memory, 8
-// lanes per particle each walking its own rows, or the threads builder where the
-// particles fill the GPU and the rows builder where they are too few to (below 0.4 of
-// its resident threads: 108k particles on an H100; profiling/RESULTS.md, fifteenth
+// memory and written out in contiguous runs, a block per bucket tile staged in shared
+// memory, 8 lanes per particle each walking its own rows, or the staged threads builder
+// where the particles fill the GPU and the rows builder where they are too few to (below
+// 0.4 of its resident threads: 108k particles on an H100; profiling/RESULTS.md, fifteenth
 // session). All list the same neighbours in the same order.
 enum class ListBuilder { kThreads, kStagedThreads, kTiles, kRows, kRowsWhenFew };
 inline constexpr int kListBuilders = 5;
 // "threads", "staged threads", ... (benchmarks and tests).
 inline const char* list_builder_name(ListBuilder b) {
   constexpr const char* names[kListBuilders] = {"threads", "staged threads", "tiles", "rows x8",
-                                                "threads or rows x8 (by size)"};
+                                                "staged threads or rows x8 (by size)"};
   return names[int(b)];
 }
-// Whether the builder also writes the collision's short list (the walks of the staged and
-// tile builders write none).
+// Whether the builder also writes the collision's short list (the tile builder's walk
+// writes none).
 inline bool writes_short_list(ListBuilder b) {
-  return b != ListBuilder::kStagedThreads && b != ListBuilder::kTiles;
+  return b != ListBuilder::kTiles;
 }
 // The builder every list engine uses unless its entry names another.
 inline constexpr ListBuilder kDefaultListBuilder = ListBuilder::kThreads;

@@ -192,8 +192,8 @@ void check_builders(const Case& c, const std::string& what) {
   const StageConstants k = make_stage_constants(c.physics);
   expect_alike_and_brute_force(all, p, k, what);
   if (!c.physics.collision) return;
-  // The threads builder and both rows builders, in both forms.
-  ASSERT_EQ(near.lists.size(), 6u) << what << ": builders that wrote the collision's short list";
+  // The threads, staged threads and both rows builders, in both forms.
+  ASSERT_EQ(near.lists.size(), 8u) << what << ": builders that wrote the collision's short list";
   expect_alike_and_brute_force(near, p, k, what + ", the collision's short list");
 }
 
