@@ -24,6 +24,37 @@ __device__ __forceinline__ void store(short* entry, int i, int j, int* too_far) 
   *entry = short(offset);
 }
 
+// Four consecutive entries of one list in registers, stored together: interleaved by 4
+// (list_slot), entries 4m .. 4m + 3 of a particle are contiguous, so one 8- or 16-byte
+// store replaces four short ones scattered over the warp's rows.
+template <class Entry>
+struct EntryChunk;
+template <>
+struct EntryChunk<short> {
+  unsigned long long bits = 0;
+  __device__ __forceinline__ void set(int k, short e) {
+    bits |= static_cast<unsigned long long>(static_cast<unsigned short>(e)) << (16 * k);
+  }
+  __device__ __forceinline__ void store_at(short* first) {
+    *reinterpret_cast<unsigned long long*>(first) = bits;
+    bits = 0;
+  }
+};
+template <>
+struct EntryChunk<int> {
+  int4 v{0, 0, 0, 0};
+  __device__ __forceinline__ void set(int k, int e) {
+    v.x = k == 0 ? e : v.x;
+    v.y = k == 1 ? e : v.y;
+    v.z = k == 2 ? e : v.z;
+    v.w = k == 3 ? e : v.w;
+  }
+  __device__ __forceinline__ void store_at(int* first) {
+    *reinterpret_cast<int4*>(first) = v;
+    v = int4{0, 0, 0, 0};
+  }
+};
+
 // Appends candidate j of particle i (at self) to i's list when within the radius;
 // entries past the capacity are counted, not written. A list's count is kept within its
 // capacity (the largest count, in the build's statistics, tells that it is short), so
@@ -100,11 +131,33 @@ struct ListAppend {
     return entries[list_slot(pitch, lanes, i, k)];
   }
 
- private:
   __device__ __forceinline__ static real distance2(const Vec4& self, const Vec4& o) {
     const real dx = o.x - self.x, dy = o.y - self.y, dz = o.z - self.z;
     return dx * dx + dy * dy + dz * dz;
   }
+  // Whether the in-place builders store by chunks of four (put_chunked).
+  __device__ __forceinline__ bool chunked() const {
+    return lanes == 4 && capacity % 4 == 0 && near_capacity % 4 == 0;
+  }
+  // put through `chunk`, stored when it holds entries 4m .. 4m + 3; finish_chunk stores the
+  // last, part-filled one.
+  __device__ __forceinline__ void put_chunked(Entry* base, int cap, EntryChunk<Entry>& chunk, int i,
+                                              int j, int& found) const {
+    if (found < cap) {
+      Entry e;
+      store(&e, i, j, too_far);
+      chunk.set(found & 3, e);
+      if ((found & 3) == 3) chunk.store_at(base + list_slot(pitch, lanes, i, found & ~3));
+    }
+    ++found;
+  }
+  __device__ __forceinline__ void finish_chunk(Entry* base, int cap, EntryChunk<Entry>& chunk,
+                                               int i, int found) const {
+    const int kept = min(found, cap);
+    if ((kept & 3) != 0) chunk.store_at(base + list_slot(pitch, lanes, i, kept & ~3));
+  }
+
+ private:
   // Entry `found` of i's list (or short list) in `base`, if within `cap`.
   __device__ __forceinline__ void put(Entry* base, int cap, int i, int j, int& found) const {
     if (found < cap) store(base + list_slot(pitch, lanes, i, found), i, j, too_far);
@@ -138,20 +191,40 @@ __device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBucke
   return found;
 }
 
-// kNear: with the short list (near_count, stats[2] its largest count).
+// kNear: with the short list (near_count, stats[2] its largest count). Into lists
+// interleaved by 4, the entries go by chunks of four (ListAppend::put_chunked): 0.271 ms a
+// build at 225k against 0.356 entry by entry (the default's builder where the particles
+// fill the GPU; profiling/RESULTS.md, seventeenth session).
 template <class Entry, bool kNear>
 __global__ void build_list_by_threads_kernel(const Vec4* pos4, DeviceBuckets g,
                                              ListAppend<Entry> append, int* count, int* near_count,
                                              int* stats) {
+  using Append = ListAppend<Entry>;
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
-  int near_found = 0;
-  const int found = walk_particle(pos4, g, append, i, count,
-                                  [&](const Vec4& self, int j, const Vec4& o, int& hits) {
-                                    if constexpr (kNear)
-                                      append(i, self, j, o, hits, near_found);
-                                    else
-                                      append(i, self, j, o, hits);
-                                  });
+  int near_found = 0, found = 0;
+  if (append.chunked()) {
+    EntryChunk<Entry> chunk, near_chunk;
+    found = walk_particle(
+        pos4, g, append, i, count, [&](const Vec4& self, int j, const Vec4& o, int& hits) {
+          const int in = append.lists_of(i, self, j, o);
+          if (in & Append::kInList)
+            append.put_chunked(append.entries, append.capacity, chunk, i, j, hits);
+          if (kNear && (in & Append::kInNearList))
+            append.put_chunked(append.near_entries, append.near_capacity, near_chunk, i, j,
+                               near_found);
+        });
+    append.finish_chunk(append.entries, append.capacity, chunk, i, found);
+    if constexpr (kNear)
+      append.finish_chunk(append.near_entries, append.near_capacity, near_chunk, i, near_found);
+  } else {
+    found = walk_particle(pos4, g, append, i, count,
+                          [&](const Vec4& self, int j, const Vec4& o, int& hits) {
+                            if constexpr (kNear)
+                              append(i, self, j, o, hits, near_found);
+                            else
+                              append(i, self, j, o, hits);
+                          });
+  }
   record_most(found, stats);
   if constexpr (kNear) {
     if (i < g.num_particles) near_count[i] = min(near_found, append.near_capacity);
@@ -235,9 +308,10 @@ __global__ void build_list_by_rows_kernel(const Vec4* pos4, DeviceBuckets g,
 // afterwards: the walk's hits come at different k on different threads, so storing them in
 // place scatters one short store per entry; written out by k, a warp's stores are
 // contiguous runs (ListAppend::flush). Needs blockDim x (capacity + the short list's)
-// entries of shared memory (kStagingLimit); built in place otherwise. The default engine's
-// build where the particles fill the GPU: at 225k particles (H100) 0.25 ms against the
-// threads builder's 0.36 ms with the short list (profiling/RESULTS.md, seventeenth session).
+// entries of shared memory (kStagingLimit); built in place otherwise. At 225k particles it
+// took 0.326 ms against the threads builder's 0.356 ms storing entry by entry, but 0.324
+// against 0.271 ms once that stored by chunks of four (H100, H200; profiling/RESULTS.md,
+// seventeenth session): the staging's 40 KiB a block cost it occupancy.
 template <class Entry, bool kNear>
 __global__ void build_list_by_threads_staged_kernel(const Vec4* pos4, DeviceBuckets g,
                                                     ListAppend<Entry> append, int* count,
@@ -358,7 +432,7 @@ NeighbourList::NeighbourList() {
 
 ListBuilder NeighbourList::builder_for(ListBuilder builder, int n) const {
   if (builder != ListBuilder::kRowsWhenFew) return builder;
-  return n < few_particles_ ? ListBuilder::kRows : ListBuilder::kStagedThreads;
+  return n < few_particles_ ? ListBuilder::kRows : ListBuilder::kThreads;
 }
 
 NeighbourList::~NeighbourList() {

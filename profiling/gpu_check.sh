@@ -78,17 +78,19 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
   fi
   if want sanitize; then
     for tool in memcheck racecheck; do
+      # racecheck cannot run the step loop's graphs (the process fails under it): host steps.
+      host=(); [ "$tool" = racecheck ] && host=(--host-steps)
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/tests/mps_tests_gpu" \
         --gtest_filter='CudaTest.CrowdedBuckets*'
       for engine in thread list tile list-staged list-fusedmin list-lanes4-fusedmin-collision-interleaved; do
         run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
           cases/dambreak_2d.toml --backend cuda --engine $engine --steps 20 \
-          --out "$BUILD/san_$tool" --overwrite --quiet
+          --out "$BUILD/san_$tool" --overwrite --quiet "${host[@]}"
       done
       # The default in 3D with few particles: its lists built by rows.
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
         cases/textbook_dambreak.toml --backend cuda --steps 8 --out "$BUILD/san_$tool" \
-        --overwrite --quiet
+        --overwrite --quiet "${host[@]}"
     done
   fi
   if want scale; then

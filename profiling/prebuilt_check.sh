@@ -152,8 +152,10 @@ fi
 if ! skip sanitize; then
 for engine in ${SAN_ENGINES:-list-lanes4-fusedmin-collision-interleaved list}; do
   for tool in memcheck racecheck; do
+    # racecheck cannot run the step loop's graphs (the process fails under it): host steps.
+    host=(); [ $tool = racecheck ] && host=(--host-steps)
     timeout 30 compute-sanitizer --tool $tool --error-exitcode 9 "$B/mpsflow" run cases/dambreak_2d.toml \
-      --backend cuda --engine "$engine" --steps 10 --out /tmp/san --overwrite --quiet \
+      --backend cuda --engine "$engine" --steps 10 --out /tmp/san --overwrite --quiet "${host[@]}" \
       > "$OUT/san_${tool}_$engine.txt" 2>&1
     echo "$engine $tool rc=$?"; tail -n 2 "$OUT/san_${tool}_$engine.txt"
   done

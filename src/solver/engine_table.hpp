@@ -24,8 +24,8 @@ enum class Engine {
 // How the list engine builds its lists after a sort (cuda/neighbour_list.cu): a thread
 // per particle over its 9 bucket rows, the same with each block's lists staged in shared
 // memory and written out in contiguous runs, a block per bucket tile staged in shared
-// memory, 8 lanes per particle each walking its own rows, or the staged threads builder
-// where the particles fill the GPU and the rows builder where they are too few to (below
+// memory, 8 lanes per particle each walking its own rows, or the threads builder where
+// the particles fill the GPU and the rows builder where they are too few to (below
 // 0.4 of its resident threads: 108k particles on an H100; profiling/RESULTS.md, fifteenth
 // session). All list the same neighbours in the same order.
 enum class ListBuilder { kThreads, kStagedThreads, kTiles, kRows, kRowsWhenFew };
@@ -33,7 +33,7 @@ inline constexpr int kListBuilders = 5;
 // "threads", "staged threads", ... (benchmarks and tests).
 inline const char* list_builder_name(ListBuilder b) {
   constexpr const char* names[kListBuilders] = {"threads", "staged threads", "tiles", "rows x8",
-                                                "staged threads or rows x8 (by size)"};
+                                                "threads or rows x8 (by size)"};
   return names[int(b)];
 }
 // Whether the builder also writes the collision's short list (the tile builder's walk
@@ -131,8 +131,10 @@ inline constexpr EngineEntry kEngines[] = {
      true, 0.3, "list-lanes4-fusedmin-collision, the lists interleaved lane by lane",
      ListBuilder::kRowsWhenFew, true, 4, false, true, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
-     false, 0.3, "list-lanes4-fusedmin-collision, its lists always built by a thread a particle",
-     ListBuilder::kThreads, true, 4, false, true},
+     false, 0.3,
+     "list-lanes4-fusedmin-collision-interleaved, its lists always built in place by a thread a "
+     "particle",
+     ListBuilder::kThreads, true, 4, false, true, true},
     {"simd", Backend::kCpu, Engine::kSimd, 0, 0, false, true, 0,
      "density, viscosity, collision, least pressure, gradient by vectorised rows (others as opt1)"},
     {"simd-kept", Backend::kCpu, Engine::kSimd, 0, 0, false, false, 0.2,
