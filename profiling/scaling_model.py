@@ -9,21 +9,23 @@ Every input is printed with its source; run `profiling/scaling_model.py` to rebu
 table of docs/scaling.md.
 """
 
-# Measured on one GPU (profiling/RESULTS.md): the list engine's whole step without a
-# sort, 1M-55M particles, H100: 1.9-2.05e9 particle-steps/s ("Scale" table, second
-# session); over the full 1 s dam break the mean step is 1.20x the median step
-# (rebuilds included: 0.2989 / 0.250 ms, H200, third session).
-RATE = 2.05e9 / 1.20  # particle-steps per second per GPU, rebuilds included
+# Measured on one GPU (profiling/RESULTS.md, seventeenth session, call 3, H100): the
+# default engine over the first 2,000 steps of dambreak.toml at 9.6M particles, every
+# rebuild included: 7.557 ms a step, 1.27e9 particle-steps/s.
+RATE = 9.629544e6 / 7.557e-3  # particle-steps per second per GPU, rebuilds included
 
-# Bytes of one halo copy per step as HaloExchange sends them today (src/mpi/halo_exchange.cpp):
-# the full record at the step's begin (kParticleRecordBytes: position, velocity,
-# pressure, number density, type, body, id = 43 B), position + velocity after the
-# prediction and after the collision (24 B each), pressure + number density after the
-# density (8 B).
-BYTES_FULL = 43 + 24 + 24 + 8
-# The same halo kept between list rebuilds (one every 6.3 steps in the full run): the
-# record only at a rebuild, the refreshes every step.
-BYTES_KEPT = 43 / 6.3 + 24 + 24 + 8
+# Bytes of one halo copy per step on the slots path (parallel.halo = "slots", the
+# default; docs/scaling.md): between rebuilds, position and velocity three times (step
+# begin, after the prediction, after the collision) and pressure, number density and
+# compression once, 21 single-precision reals = 84 B. At a rebuild the copy's whole
+# record travels too (kParticleRecordBytes, include/mps/particles.hpp: position,
+# velocity, pressure, number density, compression, type, body, id = 47 B).
+BYTES_REFRESH = 21 * 4
+RECORD = 12 + 12 + 4 + 4 + 4 + 1 + 2 + 8
+# The halo rebuilt every step (the CPU path's sort every step), and rebuilt with the
+# lists (one rebuild every 7.30 steps in the full run, RESULTS.md seventeenth session).
+BYTES_FULL = RECORD + BYTES_REFRESH
+BYTES_KEPT = RECORD / 7.30 + BYTES_REFRESH
 EXCHANGES = 4  # step begin, after prediction, after collision, after density
 
 # Links (vendor figures, per GPU and direction): NVLink 4 on H100 SXM, 450 GB/s; one
@@ -49,8 +51,8 @@ def halo_at(total, ranks):
 
 def main():
     print(f"R = {RATE:.3g} particle-steps/s per GPU; {BYTES_FULL} B per halo copy per step "
-          f"today, {BYTES_KEPT:.1f} B with the halo kept between rebuilds")
-    print("| GPUs | particles | per GPU | compute | halo copies (busiest) | halo, every message "
+          f"rebuilt every step, {BYTES_KEPT:.1f} B with the halo kept between rebuilds")
+    print("| GPUs | particles | per GPU | compute | halo copies (busiest) | halo rebuilt "
           "every step | halo kept between rebuilds | step | step, halo kept | step, halo hidden | "
           "efficiency |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
