@@ -1,10 +1,14 @@
-// Halo volume of the two decompositions on a case's initial particles, serially (no MPI):
+// Halo volume of the two decompositions on a case's particles, serially (no MPI):
 // for each rank count, slabs against bisection, the halo copies per rank (max and total,
 // as HaloExchange builds them: the active particles of other boxes within one bucket of
 // a rank's box), the peers per rank (max) and the load imbalance (max work / mean work,
 // fluid 3, wall and dummy 1).
 // usage: mpsflow-halo-volume CASE.toml [RANKS ...] [--set key=value ...] [--boxes]
-// (default ranks 4 8 16; --boxes: each decomposition's boxes and work after the table)
+//                            [--particles CHECKPOINT.h5]
+// (default ranks 4 8 16; --boxes: each decomposition's boxes and work after the table;
+// --particles: a checkpoint's particles instead of the generated ones, e.g. of the flow's
+// violent phase, where the decompositions are re-made from the moved particles' work as
+// the runs' rebalance makes them)
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
@@ -14,6 +18,7 @@
 
 #include "mpi/decomposition.hpp"
 #include "mps/case.hpp"
+#include "mps/io.hpp"
 
 namespace {
 
@@ -39,29 +44,45 @@ Row measure(const mps::Decomposition& d, const mps::ParticleSet& p, const mps::G
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s CASE.toml [RANKS ...] [--set key=value ...]\n", argv[0]);
+    std::fprintf(stderr,
+                 "usage: %s CASE.toml [RANKS ...] [--set key=value ...] [--boxes] "
+                 "[--particles CHECKPOINT.h5]\n",
+                 argv[0]);
     return 1;
   }
   std::vector<int> ranks;
   std::vector<std::string> overrides;
+  std::string checkpoint;
   bool boxes = false;
   for (int k = 2; k < argc; ++k) {
     if (std::strcmp(argv[k], "--boxes") == 0) {
       boxes = true;
     } else if (std::strcmp(argv[k], "--set") == 0 && k + 1 < argc) {
       overrides.emplace_back(argv[++k]);
+    } else if (std::strcmp(argv[k], "--particles") == 0 && k + 1 < argc) {
+      checkpoint = argv[++k];
+    } else if (argv[k][0] == '-' || std::atoi(argv[k]) < 1) {
+      std::fprintf(stderr, "%s: unknown option or bad rank count '%s'\n", argv[0], argv[k]);
+      return 1;
     } else {
       ranks.push_back(std::atoi(argv[k]));
     }
   }
   if (ranks.empty()) ranks = {4, 8, 16};
   try {
-    const mps::Case c = mps::load_case(argv[1], overrides);
+    mps::Case c = mps::load_case(argv[1], overrides);
+    std::string at = "initial particles";
+    if (!checkpoint.empty()) {
+      mps::CheckpointState state;
+      mps::read_checkpoint(checkpoint, c.particles, state);
+      at = checkpoint + " (step " + std::to_string(state.step) +
+           ", t = " + std::to_string(state.time) + " s)";
+    }
     const mps::BucketGrid grid(c.physics);
     const mps::GridGeometry& g = grid.geometry();
     const std::vector<long> work = mps::bucket_work(c.particles, g);
-    std::printf("%s: %zu particles (%zu fluid), %s\n\n", argv[1], c.particles.size(),
-                c.particles.count(mps::kFluid), grid.describe().c_str());
+    std::printf("%s, %s: %zu particles (%zu fluid), %s\n\n", argv[1], at.c_str(),
+                c.particles.size(), c.particles.count(mps::kFluid), grid.describe().c_str());
     std::printf(
         "| ranks | decomposition | halo max / rank | halo total | peers max | max work / mean |\n");
     std::printf("|---:|---|---:|---:|---:|---:|\n");

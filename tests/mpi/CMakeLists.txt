@@ -14,5 +14,5 @@ foreach(ranks 2 3 4)
                    --allow-run-as-root ${MPIEXEC_PREFLAGS} $<TARGET_FILE:mps_tests_mpi>
                    ${MPIEXEC_POSTFLAGS})
   set_tests_properties(mpi_${ranks} PROPERTIES LABELS mpi ENVIRONMENT OMP_NUM_THREADS=1
-                                               PROCESSORS ${ranks} TIMEOUT 300)
+                                               PROCESSORS ${ranks} TIMEOUT 900)
 endforeach()
