@@ -34,12 +34,13 @@ EXCHANGES = 4  # step begin, after prediction, after collision, after density
 # hosts (typical published MPI GPU-to-GPU latencies; not measured here).
 LINKS = {"8 GPUs, one host (NVLink)": (450e9, 5e-6), "64 GPUs, 8 hosts (InfiniBand)": (50e9, 10e-6)}
 
-# Halo copies received by the busiest rank, bisection, on the initial particles of
-# cases/dambreak.toml (mpsflow-halo-volume, docs/scaling.md), at the finest spacing
-# this machine holds (l0 = 1.25 mm, 8.64M particles): 8 ranks 98,522 (work imbalance
-# 1.025), 64 ranks 70,070 (1.067). A halo is a surface: scaled by (l0_ref / l0)^2, with
+# Halo copies received by the busiest rank, bisection (each cut across the axis with the
+# least work beside it), on the initial particles of cases/dambreak.toml
+# (mpsflow-halo-volume, docs/scaling.md), at the finest spacing this machine holds
+# (l0 = 1.25 mm, 8.64M particles): 8 ranks 82,860 (work imbalance 1.010), 64 ranks
+# 48,219 (1.062). A halo is a surface: scaled by (l0_ref / l0)^2, with
 # the fluid count (6.87M at 1.25 mm) scaling as (l0_ref / l0)^3.
-HALO_REF = {8: (98522, 1.025), 64: (70070, 1.067)}
+HALO_REF = {8: (82860, 1.010), 64: (48219, 1.062)}
 FLUID_REF, TOTAL_REF = 6.87076e6, 8.63842e6
 
 

@@ -30,7 +30,70 @@ int nearest_cut(const std::vector<long>& slices, long target, int lo, int hi) {
   return std::clamp(k, lo, hi);
 }
 
+// Where a box may be cut across one axis: [lo, hi] keeps a bucket per rank on each side.
+struct CutRange {
+  int lo = 0, hi = 0;
+  bool feasible = false;
+};
+using AxisRanges = std::array<CutRange, 3>;
+
+struct AxisCut {
+  int axis = -1, cut = 0;
+};
+
+// The cut of a box between `lower` of its `count` ranks: on each feasible axis, the slice
+// face nearest the lower ranks' share (slices[a]: the work of the box's slices across a);
+// of the axes whose share lies within the slack of the best-balanced one's, the one with
+// the least work in the two slices beside its cut, the halo the cut makes. Ties go to the
+// longer axis, then to x, then y, so a box of uniform work is cut as its longest axis.
+AxisCut best_cut(const BucketBox& box, const std::array<std::vector<long>, 3>& slices,
+                 const AxisRanges& ranges, int lower, int count) {
+  struct Option {
+    int axis, cut, width;
+    long error, halo;
+  };
+  std::vector<Option> options;
+  long total = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (!ranges[a].feasible) continue;
+    const std::vector<long>& s = slices[a];
+    total = std::accumulate(s.begin(), s.end(), 0L);  // the same on every axis
+    const int width = box.hi[a] - box.lo[a];
+    const int cut =
+        total == 0
+            ? std::clamp(int(long(width) * lower / count), ranges[a].lo, ranges[a].hi)
+            : nearest_cut(s, (total * lower + count / 2) / count, ranges[a].lo, ranges[a].hi);
+    const long below = std::accumulate(s.begin(), s.begin() + cut, 0L);
+    const long share = total * lower;  // compared in units of 1/count of the work
+    options.push_back({a, cut, width, std::abs(below * count - share), s[cut - 1] + s[cut]});
+  }
+  long least_error = options.front().error;
+  for (const Option& o : options) least_error = std::min(least_error, o.error);
+  const double slack = Decomposition::kAxisBalanceSlack * double(total) * count;
+  const Option* chosen = nullptr;
+  for (const Option& o : options) {
+    if (double(o.error) > double(least_error) + slack) continue;
+    if (!chosen || o.halo < chosen->halo || (o.halo == chosen->halo && o.width > chosen->width))
+      chosen = &o;
+  }
+  return {chosen->axis, chosen->cut};
+}
+
+// Adds the work of bucket c to its slice across each axis of the request's answer.
+void add_to_slices(const SliceRequest& q, const BucketCell& c, long work, long* answer) {
+  for (int a = 0; a < 3; ++a) {
+    answer[c[a] - q.box.lo[a]] += work;
+    answer += q.box.hi[a] - q.box.lo[a];
+  }
+}
+
 }  // namespace
+
+std::size_t slice_count(const SliceRequest& q) {
+  std::size_t n = 0;
+  for (int a = 0; a < 3; ++a) n += std::size_t(q.box.hi[a] - q.box.lo[a]);
+  return n;
+}
 
 BucketCell cell_of(Vec3 r, const GridGeometry& g) {
   BucketCell c;
@@ -148,7 +211,7 @@ Decomposition Decomposition::bisection(const SliceWork& slices, const GridGeomet
   while (!level.empty()) {
     std::vector<Item> split;
     std::vector<SliceRequest> requests;
-    std::vector<std::array<int, 2>> range;  // the cut's bounds along the request's axis
+    std::vector<AxisRanges> range;  // where each request's box may be cut
     for (const Item& item : level) {
       if (item.count == 1) {
         d.boxes_[item.first] = item.box;
@@ -156,29 +219,24 @@ Decomposition Decomposition::bisection(const SliceWork& slices, const GridGeomet
         continue;
       }
       const int lower = item.count / 2, upper = item.count - lower;
-      std::array<int, 3> axes{0, 1, 2};
-      std::stable_sort(axes.begin(), axes.end(), [&](int x, int y) {
-        return item.box.hi[x] - item.box.lo[x] > item.box.hi[y] - item.box.lo[y];
-      });
-      int chosen = -1, lo = 0, hi = 0;
-      for (int axis : axes) {
+      AxisRanges ranges{};
+      bool any = false;
+      for (int axis = 0; axis < 3; ++axis) {
         const int width = item.box.hi[axis] - item.box.lo[axis];
         const long section = item.box.volume() / width;
         // each side keeps at least a bucket per rank
-        lo = int((lower + section - 1) / section);
-        hi = width - int((upper + section - 1) / section);
-        if (width >= 2 && lo <= hi) {
-          chosen = axis;
-          break;
-        }
+        const int lo = int((lower + section - 1) / section);
+        const int hi = width - int((upper + section - 1) / section);
+        ranges[axis] = {lo, hi, width >= 2 && lo <= hi};
+        any = any || ranges[axis].feasible;
       }
-      if (chosen < 0)
+      if (!any)
         throw std::invalid_argument("cannot split a box of " + std::to_string(item.box.volume()) +
                                     " buckets into " + std::to_string(item.count) + " boxes");
       link(item, pending - int(split.size()));
       split.push_back(item);
-      requests.push_back({item.box, chosen});
-      range.push_back({lo, hi});
+      requests.push_back({item.box});
+      range.push_back(ranges);
     }
     if (split.empty()) break;
     const Locate locate = [&](const BucketCell& c) {
@@ -194,18 +252,16 @@ Decomposition Decomposition::bisection(const SliceWork& slices, const GridGeomet
     std::size_t offset = 0;
     for (std::size_t k = 0; k < split.size(); ++k) {
       const Item& item = split[k];
-      const int axis = requests[k].axis;
-      const int width = item.box.hi[axis] - item.box.lo[axis];
-      if (offset + width > work.size()) throw std::logic_error("bisection: too little slice work");
-      const std::vector<long> mine(work.begin() + long(offset),
-                                   work.begin() + long(offset + width));
-      offset += width;
-      const int lower = item.count / 2;
-      const long total = std::accumulate(mine.begin(), mine.end(), 0L);
-      const int cut =
-          total == 0 ? std::clamp(int(long(width) * lower / item.count), range[k][0], range[k][1])
-                     : nearest_cut(mine, (total * lower + item.count / 2) / item.count, range[k][0],
-                                   range[k][1]);
+      if (offset + slice_count(requests[k]) > work.size())
+        throw std::logic_error("bisection: too little slice work");
+      std::array<std::vector<long>, 3> mine;
+      for (int a = 0; a < 3; ++a) {
+        const int width = item.box.hi[a] - item.box.lo[a];
+        mine[a].assign(work.begin() + long(offset), work.begin() + long(offset + width));
+        offset += width;
+      }
+      const AxisCut best = best_cut(item.box, mine, range[k], item.count / 2, item.count);
+      const int axis = best.axis, cut = best.cut, lower = item.count / 2;
       d.nodes_.push_back({axis, item.box.lo[axis] + cut, 0, 0});
       const int node = static_cast<int>(d.nodes_.size()) - 1;
       link(item, node);
@@ -227,14 +283,12 @@ Decomposition Decomposition::bisection(const std::vector<long>& work, const Grid
       [&](const std::vector<SliceRequest>& requests, const Locate&) {
         std::vector<long> out;
         for (const SliceRequest& q : requests) {
-          std::vector<long> slices(q.box.hi[q.axis] - q.box.lo[q.axis], 0);
+          const std::size_t base = out.size();
+          out.resize(base + slice_count(q), 0);
           for (int z = q.box.lo[2]; z < q.box.hi[2]; ++z)
             for (int y = q.box.lo[1]; y < q.box.hi[1]; ++y)
-              for (int x = q.box.lo[0]; x < q.box.hi[0]; ++x) {
-                const BucketCell c{x, y, z};
-                slices[c[q.axis] - q.box.lo[q.axis]] += work[bucket_index(x, y, z, g)];
-              }
-          out.insert(out.end(), slices.begin(), slices.end());
+              for (int x = q.box.lo[0]; x < q.box.hi[0]; ++x)
+                add_to_slices(q, {x, y, z}, work[bucket_index(x, y, z, g)], out.data() + base);
         }
         return out;
       },
@@ -252,16 +306,14 @@ std::vector<long> bisection_slices(const ParticleSet& p, const GridGeometry& g,
                                    const Locate& locate) {
   std::vector<std::size_t> offset(requests.size() + 1, 0);
   for (std::size_t k = 0; k < requests.size(); ++k)
-    offset[k + 1] = offset[k] + std::size_t(requests[k].box.hi[requests[k].axis] -
-                                            requests[k].box.lo[requests[k].axis]);
+    offset[k + 1] = offset[k] + slice_count(requests[k]);
   std::vector<long> out(offset.back(), 0);
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (!is_active(p.type[i])) continue;
     const BucketCell c = cell_of(p.position[i], g);
     const int k = locate(c);
     if (k < 0) continue;
-    const SliceRequest& q = requests[k];
-    out[offset[k] + std::size_t(c[q.axis] - q.box.lo[q.axis])] += is_fluid(p.type[i]) ? 3 : 1;
+    add_to_slices(requests[k], c, is_fluid(p.type[i]) ? 3 : 1, out.data() + offset[k]);
   }
   return out;
 }

@@ -32,13 +32,14 @@ struct BucketBox {
   bool operator==(const BucketBox&) const = default;
 };
 
-// What a bisection asks at each level: the work in every bucket slice of `box` across
-// `axis`, for each request, one after the other (box width along axis numbers each).
-// locate(c): the request whose box holds bucket c, -1 when none does.
+// What a bisection asks at each level: for each request, one after the other, the work
+// in every bucket slice of `box` across x, then across y, then across z (the box's three
+// widths of numbers). locate(c): the request whose box holds bucket c, -1 when none does.
 struct SliceRequest {
   BucketBox box;
-  int axis;
 };
+// The numbers of one request's answer (its widths summed).
+std::size_t slice_count(const SliceRequest& q);
 using Locate = std::function<int(const BucketCell&)>;
 using SliceWork =
     std::function<std::vector<long>(const std::vector<SliceRequest>&, const Locate& locate)>;
@@ -60,14 +61,17 @@ class Decomposition {
   static Decomposition balanced(const std::vector<long>& counts, int ranks);
   // Explicit cuts: 0 = cuts[0] < cuts[1] < ... < cuts[ranks] = columns.
   explicit Decomposition(std::vector<int> cuts);
-  // Recursive coordinate bisection of the grid g: the longest axis of a box (in buckets;
-  // ties go to x, then y) is cut where the work on the lower side comes nearest
-  // lower/ranks of the box's work, lower = ranks / 2 of its ranks going there; another
-  // axis when that one cannot give every rank a bucket. The boxes are split a level at a
-  // time: `slices` answers a level's requests at once (bisection_slices, or the same
-  // summed over the ranks). Throws std::invalid_argument when the grid has fewer buckets
-  // than ranks.
+  // Recursive coordinate bisection of the grid g: a box is cut where the work on the
+  // lower side comes nearest lower/ranks of the box's work, lower = ranks / 2 of its
+  // ranks going there, across the axis whose cut has the least work in the two bucket
+  // slices beside it (the halo the cut makes) among the axes whose cut lies within
+  // kAxisBalanceSlack of the box's work of the best-balanced one's (ties: the longer axis,
+  // then x, then y); only axes that can give every rank a bucket. The boxes are split a
+  // level at a time: `slices` answers a level's requests at once (bisection_slices, or
+  // the same summed over the ranks). Throws std::invalid_argument when the grid has
+  // fewer buckets than ranks.
   static Decomposition bisection(const SliceWork& slices, const GridGeometry& g, int ranks);
+  static constexpr double kAxisBalanceSlack = 0.01;
   // The same from the work per bucket (bucket_work) or from particles.
   static Decomposition bisection(const std::vector<long>& work, const GridGeometry& g, int ranks);
   static Decomposition bisection(const ParticleSet& p, const GridGeometry& g, int ranks);

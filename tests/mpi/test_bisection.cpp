@@ -91,12 +91,14 @@ TEST(Bisection, PeersAreSymmetricAndTouch) {
   }
 }
 
-// Each cut puts the work below it within half a slice (plus one for rounding the target)
-// of its share, the nearer of the two faces of the slice the share ends in; an error
-// e of a box passes to its parts no larger than e, so a rank's work lies within
-// depth x (S/2 + 1) of the mean, S the largest work of one bucket slice of the grid along
-// any axis. The shipped dam breaks keep well inside that; the tighter 1.15 guards the
-// values in docs/scaling.md (1.02 to 1.11 at 4 to 16 ranks).
+// The best-balanced axis's cut puts the work below it within half a slice (plus one for
+// rounding the target) of its share, the nearer of the two faces of the slice the share
+// ends in; the axis chosen for its smaller halo may miss by the slack more, a fraction
+// of the box's work, at most the whole work's. An error e of a box passes to its parts no
+// larger than e, so a rank's work lies within depth x (S/2 + 1 + slack x total) of the
+// mean, S the largest work of one bucket slice of the grid along any axis. The shipped
+// dam breaks keep well inside that; the tighter 1.15 guards the values in
+// docs/scaling.md (1.02 to 1.04 at 4 to 16 ranks).
 TEST(Bisection, WorkBalancedWithinHalfASlicePerLevel) {
   for (const char* file : {"dambreak.toml", "dambreak_2d.toml"}) {
     const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + file);
@@ -121,7 +123,8 @@ TEST(Bisection, WorkBalancedWithinHalfASlicePerLevel) {
       const int depth = int(std::ceil(std::log2(double(ranks))));
       const double mean = total / ranks;
       for (int r = 0; r < ranks; ++r)
-        EXPECT_LE(std::abs(double(mine[r]) - mean), depth * (double(slice) / 2 + 1))
+        EXPECT_LE(std::abs(double(mine[r]) - mean),
+                  depth * (double(slice) / 2 + 1 + Decomposition::kAxisBalanceSlack * total))
             << file << ", " << ranks << " ranks, rank " << r;
       const double imbalance = double(*std::max_element(mine.begin(), mine.end())) / mean;
       if (std::string(file) == "dambreak.toml" && (ranks == 4 || ranks == 8 || ranks == 16)) {
@@ -145,6 +148,51 @@ TEST(Bisection, SameBoxesFromBucketWorkAndFromParticles) {
       for (int z = 0; z < g.nz; ++z)
         for (int y = 0; y < g.ny; ++y)
           for (int x = 0; x < g.nx; ++x) ASSERT_EQ(a.owner({x, y, z}), b.owner({x, y, z}));
+    }
+  }
+}
+
+// Water spread in a layer on the floor of a tall box (x 6 buckets, z 10): the longest
+// axis, z, could be cut in balance only through the layer, so that every bucket of work
+// lies beside the cut. Cut across x instead, as balanced, only the two columns beside
+// the cut are halo.
+TEST(Bisection, CutsTheAxisWithTheLeastWorkBesideTheCut) {
+  const GridGeometry g = grid_of(6, 1, 10);
+  std::vector<long> work(g.num_buckets(), 0);
+  for (int x = 0; x < g.nx; ++x)
+    for (int z = 0; z < 2; ++z) work[x + g.nx * g.ny * z] = 3;
+  const Decomposition d = Decomposition::bisection(work, g, 2);
+  EXPECT_EQ(d.box(0).hi[0], 3);
+  EXPECT_EQ(d.box(0).hi[2], 10);
+  EXPECT_EQ(d.box(1).lo[0], 3);
+}
+
+// The bisection's busiest rank receives no more halo than the slabs' on the dam break,
+// at its start and with the water spread along the floor (the column stretched to three
+// times its width and flattened to a third of its height: a crude stand-in for the
+// surge, where cuts across the longest axis ran through the water's layer).
+TEST(Bisection, BusiestHaloNoLargerThanTheSlabsOnTheDamBreak) {
+  Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak.toml");
+  const GridGeometry g = BucketGrid(c.physics).geometry();
+  ParticleSet spread = c.particles;
+  const real floor = real(c.floor_z), height = real(c.column_height);
+  const real length = real(3 * c.column_width);
+  for (std::size_t i = 0; i < spread.size(); ++i) {
+    if (!is_fluid(spread.type[i])) continue;
+    Vec3& r = spread.position[i];
+    const real up = (r.z - floor) / height;  // 0 to 1 up the column
+    r.x = real(c.wall_face_x) + (r.x - real(c.wall_face_x)) / real(c.column_width) * length;
+    r.z = floor + up * height / 3;
+  }
+  for (const ParticleSet* p : {&c.particles, &spread}) {
+    const std::vector<long> work = bucket_work(*p, g);
+    for (int ranks : {4, 8, 16}) {
+      const auto busiest = [&](DecompositionKind kind) {
+        const std::vector<long> h = halo_counts(*p, Decomposition::make(kind, work, g, ranks), g);
+        return *std::max_element(h.begin(), h.end());
+      };
+      EXPECT_LE(busiest(DecompositionKind::kBisection), busiest(DecompositionKind::kSlabs))
+          << ranks << " ranks, " << (p == &spread ? "spread" : "initial");
     }
   }
 }
