@@ -102,7 +102,7 @@ struct ListAppend {
   __device__ __forceinline__ void flush(Entry* base, const Entry* staged, int stride, int cap,
                                         int i, int kept) const {
     using Four = std::conditional_t<std::is_same_v<Entry, short>, short4, int4>;
-    if (lanes != 4 || cap % 4 != 0) {
+    if (!by_fours(cap)) {
       for (int k = 0; k < kept; ++k) base[list_slot(pitch, lanes, i, k)] = staged[k * stride];
       return;
     }
@@ -135,9 +135,11 @@ struct ListAppend {
     const real dx = o.x - self.x, dy = o.y - self.y, dz = o.z - self.z;
     return dx * dx + dy * dy + dz * dz;
   }
+  // Whether a list of capacity cap is stored by fours: interleaved by 4, whole chunks.
+  __device__ __forceinline__ bool by_fours(int cap) const { return lanes == 4 && cap % 4 == 0; }
   // Whether the in-place builders store by chunks of four (put_chunked).
   __device__ __forceinline__ bool chunked() const {
-    return lanes == 4 && capacity % 4 == 0 && near_capacity % 4 == 0;
+    return by_fours(capacity) && by_fours(near_capacity);
   }
   // put through `chunk`, stored when it holds entries 4m .. 4m + 3; finish_chunk stores the
   // last, part-filled one.
@@ -398,18 +400,17 @@ void launch_builder(ListBuilder builder, const Vec4* pos4, const DeviceBuckets& 
     MPS_CUDA_CHECK(cudaMemsetAsync(count, 0, std::size_t(n) * sizeof(int), stream));
     build_list_by_tiles_kernel<<<g.tiles.max_count, kBlock, tile_staging_bytes<Vec4>(), stream>>>(
         pos4, g, append, count, stats);
-  } else if (builder == ListBuilder::kStagedThreads && staging <= kStagingLimit && near) {
-    build_list_by_threads_staged_kernel<Entry, true>
-        <<<blocks, kBlock, staging, stream>>>(pos4, g, append, count, near_count, stats);
-  } else if (builder == ListBuilder::kStagedThreads && staging <= kStagingLimit) {
-    build_list_by_threads_staged_kernel<Entry, false>
-        <<<blocks, kBlock, staging, stream>>>(pos4, g, append, count, nullptr, stats);
-  } else if (near) {  // the threads builder, or lists too long to stage in the default 48 KiB
-    build_list_by_threads_kernel<Entry, true>
-        <<<blocks, kBlock, 0, stream>>>(pos4, g, append, count, near_count, stats);
   } else {
-    build_list_by_threads_kernel<Entry, false>
-        <<<blocks, kBlock, 0, stream>>>(pos4, g, append, count, nullptr, stats);
+    // A thread a particle, its lists staged where they fit the default 48 KiB of shared
+    // memory, stored in place otherwise.
+    using Kernel = void (*)(const Vec4*, DeviceBuckets, ListAppend<Entry>, int*, int*, int*);
+    const bool staged = builder == ListBuilder::kStagedThreads && staging <= kStagingLimit;
+    const Kernel kernel = staged ? (near ? build_list_by_threads_staged_kernel<Entry, true>
+                                         : build_list_by_threads_staged_kernel<Entry, false>)
+                                 : (near ? build_list_by_threads_kernel<Entry, true>
+                                         : build_list_by_threads_kernel<Entry, false>);
+    kernel<<<blocks, kBlock, staged ? staging : 0, stream>>>(pos4, g, append, count,
+                                                             near ? near_count : nullptr, stats);
   }
   MPS_CUDA_LAUNCHED("neighbour list");
 }

@@ -53,11 +53,10 @@ AxisCut best_cut(const BucketBox& box, const std::array<std::vector<long>, 3>& s
     long error, halo;
   };
   std::vector<Option> options;
-  long total = 0;
+  const long total = std::accumulate(slices[0].begin(), slices[0].end(), 0L);  // any axis's
   for (int a = 0; a < 3; ++a) {
     if (!ranges[a].feasible) continue;
     const std::vector<long>& s = slices[a];
-    total = std::accumulate(s.begin(), s.end(), 0L);  // the same on every axis
     const int width = box.hi[a] - box.lo[a];
     const int cut =
         total == 0

@@ -39,14 +39,8 @@ TEST_F(CudaInterleavedLists, RunsMatchListsByRowsBitForBit) {
       const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + name);
       auto rows = gpu_solver(c, kRows, loop);
       auto interleaved = gpu_solver(c, kInterleaved, loop);
-      for (Solver* s : {rows.get(), interleaved.get()}) {
-        long done = 0;
-        while (done < steps) done += s->advance(1e9, steps - done, 1e9);
-      }
-      EXPECT_EQ(interleaved->time(), rows->time());
-      EXPECT_EQ(interleaved->rebuild_count(), rows->rebuild_count());
-      const ParticleSet expected = rows->host_particles();
-      EXPECT_EQ(testing::field_difference(expected, interleaved->host_particles()), "");
+      for (Solver* s : {rows.get(), interleaved.get()}) testing::advance_steps(*s, steps);
+      testing::expect_same_run(*rows, *interleaved);
       std::cout << "  " << name << (loop ? " loop" : " host") << ": " << steps << " steps, "
                 << interleaved->rebuild_count() << " rebuilds\n";
     }

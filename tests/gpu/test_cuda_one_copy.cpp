@@ -36,12 +36,8 @@ TEST_F(CudaOneCopy, RunMatchesTwoCopiesBitForBit) {
       auto one = gpu_solver(c, engine, true, loop);
       ASSERT_NE(one->backend_name().find("one copy"), std::string::npos) << one->backend_name();
       EXPECT_EQ(two->advance(1e9, kSteps, 1e9), kSteps);
-      long done = 0;
-      while (done < kSteps) done += one->advance(1e9, kSteps - done, 1e9);
-      EXPECT_EQ(one->time(), two->time());
-      EXPECT_EQ(one->rebuild_count(), two->rebuild_count());
-      const ParticleSet a = two->host_particles();
-      EXPECT_EQ(testing::field_difference(a, one->host_particles()), "");
+      testing::advance_steps(*one, kSteps);
+      testing::expect_same_run(*two, *one);
       std::cout << "  " << (*engine ? engine : "default") << (loop ? " loop" : " host") << ": "
                 << kSteps << " steps, " << one->rebuild_count() << " rebuilds\n";
     }

@@ -89,8 +89,7 @@ TEST_F(CudaStepLoopLimits, ShortListInsideTheLoopGrowsAsFromTheHost) {
   const int grown = bench::gpu_list_capacity(*host);
   for (Solver* s : {host.get(), loop.get()}) bench::set_gpu_list_capacity(*s, 8);
   for (long k = 0; k < 300; ++k) host->step();
-  long done = 0;
-  while (done < 300) done += loop->advance(1e9, 300 - done, 1e9);
+  testing::advance_steps(*loop, 300);
   EXPECT_GE(bench::gpu_list_capacity(*loop), grown / 2) << "the short list did not grow";
   EXPECT_EQ(bench::gpu_list_capacity(*loop), bench::gpu_list_capacity(*host));
   EXPECT_EQ(loop->rebuild_count(), host->rebuild_count());

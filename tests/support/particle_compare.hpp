@@ -38,6 +38,26 @@ inline std::unique_ptr<Solver> gpu_solver(const Case& c, const SolverOptions& o)
                      std::move(particles), o, {});
 }
 
+// Advances s by `steps` steps, however many each launch takes (a looping GPU solver stops
+// at its rebuilds); the steps done, fewer only if a launch made none.
+inline long advance_steps(Solver& s, long steps) {
+  long done = 0;
+  while (done < steps) {
+    const long made = s.advance(1e9, steps - done, 1e9);
+    if (made <= 0) break;
+    done += made;
+  }
+  return done;
+}
+
+// Expects run b to be run a to the last bit: its time, its rebuilds and every field.
+inline void expect_same_run(Solver& a, Solver& b) {
+  EXPECT_EQ(b.time(), a.time());
+  EXPECT_EQ(b.rebuild_count(), a.rebuild_count());
+  const ParticleSet expected = a.host_particles();
+  EXPECT_EQ(field_difference(expected, b.host_particles()), "");
+}
+
 // Skips visibly where no GPU is found.
 class GpuTest : public ::testing::Test {
  protected:
