@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "mps/cuda_backend.hpp"
+#include "per_particle.cuh"
 #include "physics/pair_terms.hpp"
 
 namespace mps {
@@ -123,6 +124,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
     throw std::runtime_error(s.str());
   }
   MPS_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+  MPS_CUDA_CHECK(cudaEventCreateWithFlags(&packed_, cudaEventDisableTiming));
   MPS_CUDA_CHECK(cudaMallocHost(&h_dt_, sizeof(double)));
   MPS_CUDA_CHECK(cudaHostAlloc(&h_reductions_, 3 * sizeof(unsigned int), cudaHostAllocMapped));
   std::memset(h_reductions_, 0, 3 * sizeof(unsigned int));
@@ -147,6 +149,7 @@ CudaBackend::~CudaBackend() {
   cudaStreamSynchronize(stream_);
   cudaFreeHost(h_dt_);
   cudaFreeHost(h_reductions_);
+  cudaEventDestroy(packed_);
   cudaStreamDestroy(stream_);
 }
 
@@ -239,6 +242,35 @@ StageArgs CudaBackend::args() {
   return a;
 }
 
+StageArgs CudaBackend::args(StagePart part) {
+  StageArgs a = args();
+  if (part != StagePart::kAll) a.g.subset = {sent_flags_d_.get(), part == StagePart::kSent};
+  return a;
+}
+
+// The flags must be those of the current order: set after the latest sort.
+bool CudaBackend::part_now(StagePart& part, bool splittable) {
+  if (part == StagePart::kAll) return true;
+  if (splittable && splits_stages() && flags_sort_ == search_.sort_count() &&
+      sent_flags_d_.size() == host_.size()) {
+    split_parts_ += part == StagePart::kSent;
+    return true;
+  }
+  if (part == StagePart::kRest) return false;
+  part = StagePart::kAll;
+  return true;
+}
+
+template <class Update>
+void CudaBackend::finish_part(StagePart part, DeferredUpdate deferred, Update&& update) {
+  if (part == StagePart::kSent) {
+    deferred_ = deferred;
+    return;
+  }
+  deferred_ = DeferredUpdate::kNone;
+  update();
+}
+
 void CudaBackend::upload_dt(double dt) {
   if (dt_on_device_) return;  // the step loop's last kernel wrote it
   *h_dt_ = dt;  // the previous copy finished: max_fluid_speed() synchronised the stream
@@ -269,29 +301,39 @@ void CudaBackend::move_solids(const RigidSteps& steps) {
   moving_d_.upload(&steps, 1, stream_);  // pageable: the call returns once it is staged
 }
 
-void CudaBackend::viscosity_and_predict(double dt) {
-  upload_dt(dt);
-  const StageArgs a = args();
-  launch_viscosity(a);
-  launch_predict(a, dt_d_.get());
+// The split stages: a pass over a part of the particles writes only theirs, and reads
+// nothing that a pass of the same stage writes, so the parts sum as the whole does; the
+// per-particle updates (which write what the passes read) run once the pass is whole.
+void CudaBackend::viscosity_and_predict(double dt, StagePart part) {
+  if (!part_now(part, true)) return;
+  if (part != StagePart::kRest) upload_dt(dt);
+  launch_viscosity(args(part));
+  finish_part(part, DeferredUpdate::kPredict, [&] { launch_predict(args(), dt_d_.get()); });
 }
 
-void CudaBackend::collision(double) {
-  const StageArgs a = args();
-  launch_collision(a);
-  launch_apply_collision(a, dt_d_.get());
+void CudaBackend::collision(double, StagePart part) {
+  if (!part_now(part, true)) return;
+  launch_collision(args(part));
+  finish_part(part, DeferredUpdate::kCollision,
+              [&] { launch_apply_collision(args(), dt_d_.get()); });
 }
 
-void CudaBackend::density_and_pressure(double dt) {
-  const StageArgs a = args();
+// The continuity model's compression advances after the pass, and the pack carries the
+// compression: that stage goes whole.
+void CudaBackend::density_and_pressure(double dt, StagePart part) {
+  if (!part_now(part, !k_.continuity)) return;
   // The step's dt is on the device since viscosity_and_predict (a graph's node copies it).
   const double* d_dt = dt > 0 ? dt_d_.get() : zero_dt_d_.get();
-  launch_number_density(a, d_dt);
-  if (k_.continuity) launch_advance_compression(a, d_dt);
+  launch_number_density(args(part), d_dt);
+  finish_part(part, DeferredUpdate::kNone, [&] {
+    if (k_.continuity) launch_advance_compression(args(), d_dt);
+  });
 }
 
-void CudaBackend::wall_pressure() {
-  launch_wall_pressure(args(), solids_move_ ? moving_d_.get() : nullptr);
+void CudaBackend::wall_pressure(StagePart part) {
+  if (!part_now(part, true)) return;
+  launch_wall_pressure(args(part), solids_move_ ? moving_d_.get() : nullptr);
+  finish_part(part, DeferredUpdate::kNone, [] {});
 }
 
 void CudaBackend::smooth_output_pressure() {
@@ -465,6 +507,14 @@ void CudaBackend::set_halo_slots(const std::vector<int>& sent, const std::vector
   received_slots_d_.resize(received.size());
   sent_slots_d_.upload(sent.data(), sent.size(), stream_);
   received_slots_d_.upload(received.data(), received.size(), stream_);
+  sent_flags_d_.resize(host_.size());
+  if (host_.size() > 0)
+    MPS_CUDA_CHECK(cudaMemsetAsync(sent_flags_d_.get(), 0, host_.size(), stream_));
+  unsigned char* flags = sent_flags_d_.get();
+  const int* slots = sent_slots_d_.get();
+  launch_per_particle(int(sent.size()), stream_, "sent flags",
+                      [=] __device__(int k) { flags[slots[k]] = 1; });
+  flags_sort_ = search_.sort_count();
   const std::size_t widest = std::size_t(halo_width(HaloFields::kMotion));
   sent_values_d_.resize(widest * sent.size());
   received_values_d_.resize(widest * received.size());
@@ -472,24 +522,30 @@ void CudaBackend::set_halo_slots(const std::vector<int>& sent, const std::vector
   received_values_h_.reserve(widest * received.size());
 }
 
-// MPI reads the sent values once this returns, so the stream is synchronised either way;
-// from pinned memory the copy back runs at the link's speed (a refresh is a few percent
-// of the particles, four times a step).
-HaloBuffers CudaBackend::pack_halo_values(HaloFields fields, HaloMemory memory) {
+// The pack and its copy to pinned memory (at the link's speed: a refresh is a few
+// percent of the particles) are queued; the event after them is what MPI waits for,
+// while whatever is queued behind them (a split stage's rest) runs on.
+void CudaBackend::pack_halo_values(HaloFields fields, HaloMemory memory) {
   const int count = int(sent_slots_d_.size());
   const std::size_t n = std::size_t(count) * halo_width(fields);
-  launch_pack_halo(device_view(), fields, sent_slots_d_.get(), count, sent_values_d_.get(),
-                   stream_);
+  launch_pack_halo(device_view(), fields, {deferred_, k_.gravity, dt_d_.get()}, sent_slots_d_.get(),
+                   count, sent_values_d_.get(), stream_);
   if (memory == HaloMemory::kHost && n > 0)
     MPS_CUDA_CHECK(cudaMemcpyAsync(sent_values_h_.get(), sent_values_d_.get(), n * sizeof(real),
                                    cudaMemcpyDeviceToHost, stream_));
-  MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
-  if (memory == HaloMemory::kDevice) return {sent_values_d_.get(), received_values_d_.get()};
+  MPS_CUDA_CHECK(cudaEventRecord(packed_, stream_));
+  packed_memory_ = memory;
+}
+
+HaloBuffers CudaBackend::packed_halo_values() {
+  MPS_CUDA_CHECK(cudaEventSynchronize(packed_));
+  if (packed_memory_ == HaloMemory::kDevice)
+    return {sent_values_d_.get(), received_values_d_.get()};
   return {sent_values_h_.get(), received_values_h_.get()};
 }
 
-// The upload from pinned memory is asynchronous: the next pack_halo_values synchronises
-// the stream before MPI writes the buffer again.
+// The upload from pinned memory is asynchronous: the stream reaches the next pack's
+// event, which MPI waits for before it writes the buffer again, only after it.
 void CudaBackend::unpack_halo_values(HaloFields fields, HaloMemory memory) {
   const int count = int(received_slots_d_.size());
   const std::size_t n = std::size_t(count) * halo_width(fields);

@@ -32,10 +32,10 @@ class CudaBackend final : public StepBackend {
   void sort_by_bucket() override;
   void request_rebuild() override { search_.request_rebuild(); }
   void move_solids(const RigidSteps& steps) override;
-  void viscosity_and_predict(double dt) override;
-  void collision(double dt) override;
-  void density_and_pressure(double dt) override;
-  void wall_pressure() override;
+  void viscosity_and_predict(double dt, StagePart part) override;
+  void collision(double dt, StagePart part) override;
+  void density_and_pressure(double dt, StagePart part) override;
+  void wall_pressure(StagePart part) override;
   void min_pressure() override;
   void gradient_and_correct(double dt) override;
   void shift() override;
@@ -69,7 +69,14 @@ class CudaBackend final : public StepBackend {
   const std::vector<std::int64_t>& local_ids() override;
   void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override;
   bool state_on_device() const override { return true; }
-  HaloBuffers pack_halo_values(HaloFields fields, HaloMemory memory) override;
+  // The engines with a thread (or a few lanes) per particle compute the sent slots alone:
+  // the others' blocks stage whole buckets, so a part would cost a whole pass.
+  bool splits_stages() const override {
+    return cfg_.engine == Engine::kList || cfg_.engine == Engine::kThread;
+  }
+  long split_parts() const override { return split_parts_; }
+  void pack_halo_values(HaloFields fields, HaloMemory memory) override;
+  HaloBuffers packed_halo_values() override;
   void unpack_halo_values(HaloFields fields, HaloMemory memory) override;
   // The rebuild of a decomposed run on the device (cuda/particle_exchange.cu).
   PeerRecords take_for_peers(ExchangeKind kind, const ExchangeBoxes& boxes) override;
@@ -99,6 +106,14 @@ class CudaBackend final : public StepBackend {
   // What the stages captured on `side` of the ping-pong depend on.
   StageGraph::Key stages_key(int side);
   StageArgs args();
+  StageArgs args(StagePart part);
+  // The part a stage computes now (`part`, or kAll in kSent and nothing in kRest where
+  // the sent slots cannot be computed alone); false: nothing.
+  bool part_now(StagePart& part, bool splittable);
+  // After a stage's pass over `part`: its per-particle update once the pass is whole; a
+  // kSent part leaves it (`deferred`) to kRest, and the halo's pack applies it meanwhile.
+  template <class Update>
+  void finish_part(StagePart part, DeferredUpdate deferred, Update&& update);
   ParticleView device_view();
   int n() const { return int(host_.size()); }
 
@@ -136,6 +151,14 @@ class CudaBackend final : public StepBackend {
   DeviceBuffer<int> sent_slots_d_, received_slots_d_;
   DeviceBuffer<real> sent_values_d_, received_values_d_;
   PinnedBuffer<real> sent_values_h_, received_values_h_;
+  // The split stages (StagePart): 1 for each sent slot of the order after sort number
+  // flags_sort_; the update the last kSent part left; the pack's end and its memory.
+  DeviceBuffer<unsigned char> sent_flags_d_;
+  long flags_sort_ = -1;
+  long split_parts_ = 0;
+  DeferredUpdate deferred_ = DeferredUpdate::kNone;
+  cudaEvent_t packed_ = nullptr;
+  HaloMemory packed_memory_ = HaloMemory::kHost;
   // Its rebuild on the device: the peers' boxes, selected indices, packed records, ids.
   DeviceBuffer<CellBox> peer_boxes_d_;
   DeviceBuffer<int> exchange_index_d_;

@@ -46,6 +46,17 @@ struct DeviceTiles {
   int max_count = 0;
 };
 
+// The particles a pass of an engine with a thread per particle (thread, list) computes:
+// a split stage's part (StagePart), those whose sent flag is `sent`; all where there
+// are no flags.
+struct ParticleSubset {
+  const unsigned char* sent_flags = nullptr;
+  bool sent = false;
+  __device__ __forceinline__ bool includes(int i) const {
+    return sent_flags == nullptr || (sent_flags[i] != 0) == sent;
+  }
+};
+
 // Bucket ranges on the device: bucket b holds particles first[b] .. first[b]+count[b]-1;
 // and, for the list engine, the neighbour list built from them.
 struct DeviceBuckets {
@@ -61,6 +72,7 @@ struct DeviceBuckets {
   // The collision's own list (EngineEntry::collision_list); count is nullptr where there
   // is none, and the collision walks `list`.
   DeviceList collision_list;
+  ParticleSubset subset;
 };
 
 // Bucket b's k-th neighbour (k < stencil: dx fastest, then dy, then dz, each -1..1), -1

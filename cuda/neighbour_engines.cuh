@@ -172,7 +172,8 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= g.num_particles) return;
   const int b = g.bucket_of_particle[i];
-  if (b >= g.num_buckets || !term.applies(i)) return;  // the sentinel bucket: inactive
+  // The sentinel bucket: inactive.
+  if (b >= g.num_buckets || !g.subset.includes(i) || !term.applies(i)) return;
   particle_pass(term, i, [&](const auto& t, auto& acc, const auto& self) {
     for_each_candidate(g, b, [&](int j) { t.add(acc, self, t.other(j)); });
   });
@@ -205,7 +206,7 @@ __device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc
 template <int kBatch, class Entry, class Term>
 __global__ void list_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
-  if (i >= g.num_particles || !term.applies(i)) return;
+  if (i >= g.num_particles || !g.subset.includes(i) || !term.applies(i)) return;
   const int n = g.list.count[i];
   particle_pass(term, i, [&](const auto& t, auto& acc, const auto& self) {
     walk_list<kBatch>(t, acc, self, i, entries + i, 0, n, 1, std::size_t(g.list.pitch));
@@ -239,7 +240,7 @@ __global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entri
   static_assert(kLanes > 1 && 32 % kLanes == 0, "a particle's lanes lie within one warp");
   const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
   const int i = t / kLanes, lane = t % kLanes;
-  const bool mine = i < g.num_particles && term.applies(i);
+  const bool mine = i < g.num_particles && g.subset.includes(i) && term.applies(i);
   if constexpr (has_prepass<Term>::value) {
     lanes_pass<kBatch, kLanes>(term.prepass(), g, entries, i, lane, mine);
     __syncwarp();

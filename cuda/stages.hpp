@@ -8,6 +8,7 @@
 #include "neighbour_engines.cuh"
 #include "physics/halo_values.hpp"
 #include "physics/pair_terms.hpp"
+#include "physics/particle_update.hpp"
 #include "physics/rigid_motion.hpp"
 #include "step_reductions.cuh"
 
@@ -38,9 +39,15 @@ void launch_wall_pressure(const StageArgs& a, const RigidSteps* d_moving);
 void launch_smoothed_pressure(const StageArgs& a);
 
 // A decomposed run's halo: the values at `slots` packed into `out` (count x width) or
-// unpacked from `in` (physics/halo_values.hpp).
-void launch_pack_halo(const ParticleView& p, HaloFields f, const int* slots, int count, real* out,
-                      cudaStream_t stream);
+// unpacked from `in` (physics/halo_values.hpp). The motion is packed as `update` leaves
+// it (a split stage's update still to run; dt: the step's, on the device).
+struct PackUpdate {
+  DeferredUpdate kind = DeferredUpdate::kNone;
+  Vec3 gravity{};
+  const double* dt = nullptr;
+};
+void launch_pack_halo(const ParticleView& p, HaloFields f, const PackUpdate& update,
+                      const int* slots, int count, real* out, cudaStream_t stream);
 void launch_unpack_halo(const ParticleView& p, HaloFields f, const int* slots, int count,
                         const real* in, cudaStream_t stream);
 

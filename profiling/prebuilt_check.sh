@@ -47,7 +47,7 @@ skip() { [[ " ${SKIP:-} " == *" $1 "* ]]; }
 if [ "${MPI:-0}" = 1 ]; then
   mpi=(mpirun --oversubscribe --allow-run-as-root)
   for np in ${MPI_NPS:-2 4}; do
-    timeout 80 "${mpi[@]}" -np $np "$B/tests/mpi/mps_tests_mpi" --gtest_filter='*OnOneSharedGpu*' \
+    timeout 200 "${mpi[@]}" -np $np "$B/tests/mpi/mps_tests_mpi" --gtest_filter='*OnOneSharedGpu*' \
       > "$OUT/gtest_mpi_gpu_$np.txt" 2>&1
     echo "MPI GPU tests, $np ranks: rc=$?"
     grep -E "OK \]|FAILED|SKIPPED|step|after" "$OUT/gtest_mpi_gpu_$np.txt" | head -40
@@ -61,12 +61,17 @@ if [ "${MPI:-0}" = 1 ]; then
     mkdir -p "$CUDA_MPS_PIPE_DIRECTORY" "$CUDA_MPS_LOG_DIRECTORY"
     mpi+=(-x CUDA_MPS_PIPE_DIRECTORY -x CUDA_MPS_LOG_DIRECTORY)
   fi
+  # MPI_HALOS: the halo paths to run (slots: each stage's sent slots first; after:
+  # slots-after-stages; state), old (MPI_OLD's slots path), mps and mpsafter (slots and
+  # after under the MPS daemon).
   for r in ${MPI_RUN_RANKS:-1 2 4}; do
-    for h in slots state ${MPI_OLD:+old} ${CUDA_MPS_PIPE_DIRECTORY:+mps}; do
+    for h in ${MPI_HALOS:-slots state} ${MPI_OLD:+old} ${CUDA_MPS_PIPE_DIRECTORY:+mps}; do
       [ $r = 1 ] && [ $h != slots ] && continue
       bin=$B/mpsflow halo=$h
+      [ $h = after ] && halo=slots-after-stages
       [ $h = old ] && bin=$MPI_OLD/mpsflow halo=slots
       [ $h = mps ] && { halo=slots; nvidia-cuda-mps-control -d; }
+      [ $h = mpsafter ] && { halo=slots-after-stages; nvidia-cuda-mps-control -d; }
       s0=$EPOCHREALTIME
       timeout 40 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$bin" run cases/dambreak.toml \
         --backend cuda --steps 300 --out /tmp/mpi_${r}_$h --overwrite --quiet \
@@ -78,7 +83,7 @@ if [ "${MPI:-0}" = 1 ]; then
         "$(grep -E '^halo ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
         "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
         "$(grep -E '^parts' /tmp/mpi_${r}_$h/run.log | grep -o 'halo [a-z]*:[^)]*')" | tee -a "$OUT/mpi_runs.txt"
-      [ $h = mps ] && { echo quit | nvidia-cuda-mps-control; sleep 1; }
+      [[ $h = mps* ]] && { echo quit | nvidia-cuda-mps-control; sleep 1; }
     done
   done
   for r in ${MPI_LONG_RANKS:-}; do  # past the calm start: the violent phase rebuilds often

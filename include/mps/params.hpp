@@ -63,9 +63,14 @@ enum class DecompositionKind {
 
 // What a halo exchange moves through the host ([parallel] halo, src/mpi).
 enum class HaloPath {
-  kSlots,  // only the values of the halo's slots; the halo is rebuilt when the sort is due
-  kState,  // the whole local state at every exchange, the halo rebuilt every step (the
-           // earlier path, kept to compare against)
+  kSlots,             // only the values of the halo's slots, the halo rebuilt when the sort is due;
+                      // a stage's sent slots computed first, their values travelling while the rest
+                      // computes (where the backend can split a stage: the GPU's list and thread
+                      // engines)
+  kSlotsAfterStages,  // the same values, sent once each stage is whole (the path before
+                      // the overlap, kept to compare against)
+  kState,             // the whole local state at every exchange, the halo rebuilt every step (the
+                      // earliest path, kept to compare against)
 };
 
 using Vec3d = std::array<double, 3>;
@@ -215,7 +220,15 @@ inline const char* to_string(DecompositionKind d) {
   return d == DecompositionKind::kBisection ? "bisection" : "slabs";
 }
 inline const char* to_string(HaloPath h) {
-  return h == HaloPath::kSlots ? "slots" : "state";
+  switch (h) {
+    case HaloPath::kSlots:
+      return "slots";
+    case HaloPath::kSlotsAfterStages:
+      return "slots-after-stages";
+    case HaloPath::kState:
+      break;
+  }
+  return "state";
 }
 inline const char* to_string(WallPressure w) {
   return w == WallPressure::kNumberDensity ? "density" : "extrapolated";

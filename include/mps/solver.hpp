@@ -65,6 +65,7 @@ using BackendFactory = std::unique_ptr<StepBackend> (*)(const StepContext& conte
 struct StepHooks {
   enum Point {
     kStepBegin,          // before the sort: migrate and rebuild the halo, or refresh it
+    kAfterSort,          // the step's order is final (the halo's slots in it)
     kAfterPredict,       // halo positions and velocities before collision / density
     kAfterCollision,     // halo positions and velocities before density (physics.collision)
     kAfterDensity,       // halo pressures (and number densities) before the gradient
@@ -72,6 +73,12 @@ struct StepHooks {
   };
   virtual ~StepHooks() = default;
   virtual void at(Point point, Solver& solver) = 0;
+  // Whether the refreshes after the stages (kAfterPredict to kAfterWallPressure) come in
+  // halves around the rest of the stage: send() once the stage's sent slots are computed
+  // (StagePart::kSent), receive() after the rest. Otherwise at() after the whole stage.
+  virtual bool overlaps() const { return false; }
+  virtual void send(Point /*point*/, Solver& /*solver*/) {}
+  virtual void receive(Point point, Solver& solver) { at(point, solver); }
   // Global reductions (dt and diagnostics); one rank: the value itself.
   virtual double global_max(double local) { return local; }
 };
@@ -177,6 +184,9 @@ class Solver {
   template <class Fn>
   void timed(Stage s, Fn&& fn);
   void hook(StepHooks::Point point);
+  // A stage the peers read, `stage(StagePart)`, and its halo refresh at `point`.
+  template <class Fn>
+  void stage_then_halo(Stage s, StepHooks::Point point, Fn&& stage);
   void run_stages();
   void move_solids();
   double next_dt(real max_speed) const;

@@ -381,7 +381,9 @@ void read_parallel(const CaseReader& r, RunParams& run) {
   const Key halo{"parallel", "halo"};
   run.halo_given = r.find(halo) != nullptr;
   run.halo = read_choice(r, halo, HaloPath::kSlots,
-                         {{"slots", HaloPath::kSlots}, {"state", HaloPath::kState}});
+                         {{"slots", HaloPath::kSlots},
+                          {"slots-after-stages", HaloPath::kSlotsAfterStages},
+                          {"state", HaloPath::kState}});
 }
 
 int read_dim(const CaseReader& r) {

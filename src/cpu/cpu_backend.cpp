@@ -99,17 +99,22 @@ class CpuBackend final : public StepBackend {
     const ParticleView p = view();
     for_each_particle(p.n, [&](int i) { move_with_body(p, i, steps); });
   }
-  void viscosity_and_predict(double dt) override {
+  // The CPU computes a split stage whole in its first part (StagePart): its ranks'
+  // threads have nothing to overlap the messages with.
+  void viscosity_and_predict(double dt, StagePart part) override {
+    if (part == StagePart::kRest) return;
     neighbour_pass(kViscosity);
     const ParticleView p = view();
     for_each_particle(p.n, [&](int i) { predict(p, i, k_.gravity, real(dt)); });
   }
-  void collision(double dt) override {
+  void collision(double dt, StagePart part) override {
+    if (part == StagePart::kRest) return;
     neighbour_pass(kCollision);
     const ParticleView p = view();
     for_each_particle(p.n, [&](int i) { apply_collision(p, i, real(dt)); });
   }
-  void density_and_pressure(double dt) override {
+  void density_and_pressure(double dt, StagePart part) override {
+    if (part == StagePart::kRest) return;
     density_dt_ = dt;
     neighbour_pass(kDensity);
     density_dt_ = 0;  // a pass alone (Solver::neighbour_pass) advances nothing, as CUDA's
@@ -118,7 +123,8 @@ class CpuBackend final : public StepBackend {
       for_each_particle(p.n, [&](int i) { advance_compression(p, i, real(dt), k_); });
     }
   }
-  void wall_pressure() override {
+  void wall_pressure(StagePart part) override {
+    if (part == StagePart::kRest) return;
     const ParticleView p = view();
     const BucketView g = grid_.view();
     with_weights(params_.scheme, [&](auto w) {
@@ -222,9 +228,11 @@ class CpuBackend final : public StepBackend {
     received_slots_ = received;
   }
   // The host arrays serve either memory: there is no other.
-  HaloBuffers pack_halo_values(HaloFields fields, HaloMemory) override {
+  void pack_halo_values(HaloFields fields, HaloMemory) override {
     pack_halo_slots(fields, view(), sent_slots_, sent_values_);
     received_values_.resize(received_slots_.size() * halo_width(fields));
+  }
+  HaloBuffers packed_halo_values() override {
     return {sent_values_.data(), received_values_.data()};
   }
   void unpack_halo_values(HaloFields fields, HaloMemory) override {

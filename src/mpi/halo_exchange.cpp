@@ -137,6 +137,14 @@ HaloExchange::PerPeer<T> HaloExchange::swap(const PerPeer<T>& send) const {
   return recv;
 }
 
+namespace {
+HaloFields fields_after(StepHooks::Point point) {
+  return point == StepHooks::kAfterDensity || point == StepHooks::kAfterWallPressure
+             ? HaloFields::kPressure
+             : HaloFields::kMotion;
+}
+}  // namespace
+
 void HaloExchange::at(Point point, Solver& solver) {
   Timer timer(seconds_);
   switch (point) {
@@ -146,15 +154,30 @@ void HaloExchange::at(Point point, Solver& solver) {
       else
         refresh(solver, HaloFields::kMotion);  // the corrector moved the owners
       return;
+    case kAfterSort:  // the split stages' sent slots, in this step's order
+      if (path_ != HaloPath::kState) resolve_slots(solver);
+      return;
     case kAfterPredict:
     case kAfterCollision:
-      refresh(solver, HaloFields::kMotion);
-      return;
     case kAfterDensity:
     case kAfterWallPressure:
-      refresh(solver, HaloFields::kPressure);
+      refresh(solver, fields_after(point));
       return;
   }
+}
+
+// The halves of a refresh after a stage (overlaps()): the pack queued behind the
+// stage's sent part, then the messages while the backend computes the rest.
+void HaloExchange::send(Point point, Solver& solver) {
+  Timer timer(seconds_);
+  resolve_slots(solver);
+  StepBackend& backend = solver.backend();
+  backend.pack_halo_values(fields_after(point), message_memory(backend));
+}
+
+void HaloExchange::receive(Point point, Solver& solver) {
+  Timer timer(seconds_);
+  exchange_values(solver, fields_after(point));
 }
 
 // Every rank rebuilds together, when any rank's sort is due: a peer's lists hold this
@@ -166,7 +189,7 @@ bool HaloExchange::halo_due(Solver& solver) {
 }
 
 void HaloExchange::rebuild(Solver& solver) {
-  if (path_ == HaloPath::kSlots) {
+  if (path_ != HaloPath::kState) {
     BackendState state{solver.backend()};
     rebuild_with(state);
     return;
@@ -261,7 +284,7 @@ void HaloExchange::resolve_slots(Solver& solver) {
   };
   flatten(sent_ids_, sent_slots_, sent_offset_);
   flatten(halo_ids_, halo_slots_, halo_offset_);
-  if (path_ == HaloPath::kSlots) backend.set_halo_slots(sent_slots_, halo_slots_);
+  if (path_ != HaloPath::kState) backend.set_halo_slots(sent_slots_, halo_slots_);
   stale_ = false;
   slots_sorts_ = solver.rebuild_count();
 }
@@ -282,10 +305,16 @@ void HaloExchange::refresh(Solver& solver, HaloFields fields) {
   }
   resolve_slots(solver);
   StepBackend& backend = solver.backend();
-  const HaloMemory memory = message_memory(backend);
-  const HaloBuffers b = backend.pack_halo_values(fields, memory);
+  backend.pack_halo_values(fields, message_memory(backend));
+  exchange_values(solver, fields);
+}
+
+// The packed values to the peers, theirs into the halo copies.
+void HaloExchange::exchange_values(Solver& solver, HaloFields fields) {
+  StepBackend& backend = solver.backend();
+  const HaloBuffers b = backend.packed_halo_values();
   swap_values(halo_width(fields), b.sent, b.received);
-  backend.unpack_halo_values(fields, memory);
+  backend.unpack_halo_values(fields, message_memory(backend));
 }
 
 HaloMemory HaloExchange::message_memory(const StepBackend& backend) {
@@ -296,11 +325,15 @@ HaloMemory HaloExchange::message_memory(const StepBackend& backend) {
 std::string HaloExchange::describe_messages(Solver& solver) const {
   if (path_ == HaloPath::kState) return "the whole state through the host";
   const StepBackend& backend = solver.backend();
-  if (!backend.state_on_device()) return "values packed from the host arrays";
-  return message_memory(backend) == HaloMemory::kDevice
-             ? "values packed on the device, sent from device memory (CUDA-aware MPI)"
-             : "values packed on the device, staged through pinned host memory (MPI not "
-               "CUDA-aware)";
+  const std::string when = path_ == HaloPath::kSlots && backend.splits_stages()
+                               ? ", each stage's sent slots first, the rest while they travel"
+                               : ", sent once each stage is whole";
+  if (!backend.state_on_device()) return "values packed from the host arrays" + when;
+  return (message_memory(backend) == HaloMemory::kDevice
+              ? "values packed on the device, sent from device memory (CUDA-aware MPI)"
+              : "values packed on the device, staged through pinned host memory (MPI not "
+                "CUDA-aware)") +
+         when;
 }
 
 // `sent` to the peers, the peers' into `received`: `width` reals a slot, peer k's from

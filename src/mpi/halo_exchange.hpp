@@ -9,7 +9,11 @@
 // bucket is the largest radius plus a skin that no two particles can have closed since
 // the sort, so the halo still holds every particle within reach of this rank's, and
 // the steps refresh only the halo's values, packed where the state lives
-// (HaloPath::kSlots). HaloPath::kState takes the whole state through the host instead.
+// (HaloPath::kSlots). A refresh after a stage comes in halves (StepHooks::overlaps):
+// send() packs the sent slots' values as soon as the stage has computed them and
+// receive() exchanges and unpacks them once the rest of the stage is queued, so that a
+// GPU computes the rest while the values travel. HaloPath::kSlotsAfterStages refreshes
+// after the whole stage; HaloPath::kState takes the whole state through the host.
 #pragma once
 
 #include <mpi.h>
@@ -40,6 +44,9 @@ class HaloExchange : public StepHooks {
 
   // kStepBegin also serves outside step(): before update_output_fields() for output.
   void at(Point point, Solver& solver) override;
+  bool overlaps() const override { return path_ == HaloPath::kSlots; }
+  void send(Point point, Solver& solver) override;
+  void receive(Point point, Solver& solver) override;
   double global_max(double local) override;
 
   // Places the boxes anew (same kind) by the particle work (collective) and migrates
@@ -78,6 +85,7 @@ class HaloExchange : public StepHooks {
   bool halo_due(Solver& solver);
   void resolve_slots(Solver& solver);
   void refresh(Solver& solver, HaloFields fields);
+  void exchange_values(Solver& solver, HaloFields fields);
   static HaloMemory message_memory(const StepBackend& backend);
   void swap_values(int width, const real* sent, real* received);
   template <class T>

@@ -31,10 +31,13 @@ struct HaloBuffers {
   real* received;
 };
 
+MPS_HD void pack_motion(Vec3 r, Vec3 u, real* out) {
+  out[0] = r.x, out[1] = r.y, out[2] = r.z, out[3] = u.x, out[4] = u.y, out[5] = u.z;
+}
+
 MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
   if (f == HaloFields::kMotion) {
-    const Vec3 r = p.pos[i], u = p.vel[i];
-    out[0] = r.x, out[1] = r.y, out[2] = r.z, out[3] = u.x, out[4] = u.y, out[5] = u.z;
+    pack_motion(p.pos[i], p.vel[i], out);
   } else {
     out[0] = p.pressure[i], out[1] = p.number_density[i], out[2] = p.compression[i];
   }

@@ -16,20 +16,45 @@ MPS_HD void sync_point(const ParticleView& p, int i) {
 #endif
 }
 
+// A particle's position and velocity.
+struct Motion {
+  Vec3 pos, vel;
+};
+
 // Proc 1 + 2: u* = u + dt (viscosity + g), r* = r + dt u*  (fluid only).
+MPS_HD Motion predicted(const ParticleView& p, int i, Vec3 gravity, real dt) {
+  if (!is_fluid(p.type[i])) return {p.pos[i], p.vel[i]};
+  const Vec3 u = p.vel[i] + dt * (p.accel[i] + gravity);
+  return {p.pos[i] + dt * u, u};
+}
 MPS_HD void predict(const ParticleView& p, int i, Vec3 gravity, real dt) {
   if (!is_fluid(p.type[i])) return;
-  p.vel[i] += dt * (p.accel[i] + gravity);
-  p.pos[i] += dt * p.vel[i];
+  const Motion m = predicted(p, i, gravity, dt);
+  p.vel[i] = m.vel;
+  p.pos[i] = m.pos;
   sync_point(p, i);
 }
 
 // Textbook collision: the velocity after collision (in accel) replaces u; positions stay
 // (as ChkCol of the textbook's explicit program emps.cpp, which textbook_dambreak.toml
 // reproduces; docs/physics.md section 6).
+MPS_HD Motion collided(const ParticleView& p, int i) {
+  return {p.pos[i], is_fluid(p.type[i]) ? p.accel[i] : p.vel[i]};
+}
 MPS_HD void apply_collision(const ParticleView& p, int i, real /*dt*/) {
   if (!is_fluid(p.type[i])) return;
-  p.vel[i] = p.accel[i];
+  p.vel[i] = collided(p, i).vel;
+}
+
+// The update a split stage's first part leaves to its second (StagePart, in
+// solver/step_backend.hpp): the halo's pack applies it to its copy of the sent slots'
+// values, as the stage's update will apply it to the particles.
+enum class DeferredUpdate { kNone, kPredict, kCollision };
+
+MPS_HD Motion motion_after(DeferredUpdate u, const ParticleView& p, int i, Vec3 gravity, real dt) {
+  if (u == DeferredUpdate::kPredict) return predicted(p, i, gravity, dt);
+  if (u == DeferredUpdate::kCollision) return collided(p, i);
+  return {p.pos[i], p.vel[i]};
 }
 
 // After a fluid particle's move: one that left the domain becomes inactive; one whose

@@ -67,6 +67,7 @@ void Solver::step() {
   move_solids();
   hook(StepHooks::kStepBegin);
   timed(kSort, [&] { backend_->sort_by_bucket(); });
+  hook(StepHooks::kAfterSort);
   backend_->run_stages([&] { run_stages(); }, dt_, hooks_ == nullptr);
   time_ += dt_;
   ++step_;
@@ -124,22 +125,37 @@ void Solver::move_solids() {
   backend_->move_solids(rigid_steps(params_.motions, time_, time_ + dt_));
 }
 
+// With overlapping hooks the sent slots' part goes first and their values travel while
+// the rest computes; the stage's timer spans both parts.
+template <class Fn>
+void Solver::stage_then_halo(Stage s, StepHooks::Point point, Fn&& stage) {
+  if (hooks_ == nullptr || !hooks_->overlaps()) {
+    timed(s, [&] { stage(StagePart::kAll); });
+    hook(point);
+    return;
+  }
+  timed(s, [&] {
+    stage(StagePart::kSent);
+    hooks_->send(point, *this);
+    stage(StagePart::kRest);
+  });
+  hooks_->receive(point, *this);
+}
+
 // Proc 2 to Proc 5, with the decomposition's exchanges between them.
 void Solver::run_stages() {
-  timed(kViscosity, [&] { backend_->viscosity_and_predict(dt_); });
-  hook(StepHooks::kAfterPredict);
-  if (params_.collision) {
-    timed(kCollision, [&] { backend_->collision(dt_); });
-    hook(StepHooks::kAfterCollision);
-  }
-  timed(kDensity, [&] { backend_->density_and_pressure(dt_); });
-  hook(StepHooks::kAfterDensity);
+  stage_then_halo(kViscosity, StepHooks::kAfterPredict,
+                  [&](StagePart part) { backend_->viscosity_and_predict(dt_, part); });
+  if (params_.collision)
+    stage_then_halo(kCollision, StepHooks::kAfterCollision,
+                    [&](StagePart part) { backend_->collision(dt_, part); });
+  stage_then_halo(kDensity, StepHooks::kAfterDensity,
+                  [&](StagePart part) { backend_->density_and_pressure(dt_, part); });
   // The walls read the fluid's pressures, the peers' halo fluid's too (refreshed above);
   // the peers' gradients then read these walls' (refreshed after).
-  if (params_.wall_pressure == WallPressure::kExtrapolated) {
-    timed(kWallPressure, [&] { backend_->wall_pressure(); });
-    hook(StepHooks::kAfterWallPressure);
-  }
+  if (params_.wall_pressure == WallPressure::kExtrapolated)
+    stage_then_halo(kWallPressure, StepHooks::kAfterWallPressure,
+                    [&](StagePart part) { backend_->wall_pressure(part); });
   if (params_.gradient_form == GradientForm::kMinimum)
     timed(kMinPressure, [&] { backend_->min_pressure(); });
   timed(kGradient, [&] { backend_->gradient_and_correct(dt_); });
@@ -148,8 +164,9 @@ void Solver::run_stages() {
 
 void Solver::update_output_fields() {
   backend_->sort_by_bucket();
-  backend_->density_and_pressure(0);
-  if (params_.wall_pressure == WallPressure::kExtrapolated) backend_->wall_pressure();
+  backend_->density_and_pressure(0, StagePart::kAll);
+  if (params_.wall_pressure == WallPressure::kExtrapolated)
+    backend_->wall_pressure(StagePart::kAll);
   if (params_.output_pressure == OutputPressure::kSmoothed) backend_->smooth_output_pressure();
 }
 

@@ -44,6 +44,13 @@ struct StepsRun {
   real speed = 0;
 };
 
+// Which particles a neighbour stage computes. A decomposed run computes a stage whose
+// values the peers read in two parts, so that those values travel while the rest
+// computes (Solver::run_stages): kSent, at least the particles of the sent slots
+// (set_halo_slots), then kRest, whatever kSent left. A backend that cannot compute the
+// sent slots alone does the whole stage in kSent and nothing in kRest.
+enum class StagePart { kAll, kSent, kRest };
+
 class StepBackend {
  public:
   virtual ~StepBackend() = default;
@@ -64,15 +71,16 @@ class StepBackend {
   virtual void restore_last_sort(std::vector<Vec3> /*positions*/) {}
   // Moves the wall and dummy particles of the moving bodies (before the sort).
   virtual void move_solids(const RigidSteps& steps) = 0;
-  // Proc 2 to Proc 5 at the step's dt.
-  virtual void viscosity_and_predict(double dt) = 0;
-  virtual void collision(double dt) = 0;
+  // Proc 2 to Proc 5 at the step's dt; the stages whose results a decomposed run's
+  // peers read come in parts (StagePart).
+  virtual void viscosity_and_predict(double dt, StagePart part) = 0;
+  virtual void collision(double dt, StagePart part) = 0;
   // dt: the step's, by which the continuity density model advances the compression (0:
   // the pressures of the current state, for output).
-  virtual void density_and_pressure(double dt) = 0;
+  virtual void density_and_pressure(double dt, StagePart part) = 0;
   // After the density (physics.wall_pressure = "extrapolated"): wall and dummy pressures
   // from the fluid's (physics/wall_pressure.hpp).
-  virtual void wall_pressure() = 0;
+  virtual void wall_pressure(StagePart part) = 0;
   virtual void min_pressure() = 0;
   virtual void gradient_and_correct(double dt) = 0;
   // Particle shifting after the corrector (physics.shifting; docs/physics.md section 10).
@@ -129,10 +137,18 @@ class StepBackend {
   // Whether the state lives in device memory, which a CUDA-aware MPI library can send
   // from and receive into (HaloMemory::kDevice).
   virtual bool state_on_device() const { return false; }
-  // A refresh: packs the sent slots' values (physics/halo_values.hpp) into buffers in
-  // `memory` and returns them ready for MPI (the pack has finished); the peers' values
-  // go into `received`, which unpack_halo_values then writes into the received slots.
-  virtual HaloBuffers pack_halo_values(HaloFields fields, HaloMemory memory) = 0;
+  // Whether kSent computes the sent slots alone (StagePart), with the rest left to kRest.
+  virtual bool splits_stages() const { return false; }
+  // The kSent parts that computed the sent slots alone, since construction.
+  virtual long split_parts() const { return 0; }
+  // A refresh: pack_halo_values packs the sent slots' values (physics/halo_values.hpp)
+  // into buffers in `memory`, as the last stage leaves them once whole (after its kSent
+  // part too); a backend may finish the pack while it computes on. packed_halo_values()
+  // waits for it and returns the buffers ready for MPI: the peers' values go into
+  // `received`, which unpack_halo_values then writes into the received slots, after
+  // whatever the backend was given to compute in between.
+  virtual void pack_halo_values(HaloFields fields, HaloMemory memory) = 0;
+  virtual HaloBuffers packed_halo_values() = 0;
   virtual void unpack_halo_values(HaloFields fields, HaloMemory memory) = 0;
   // The same run's rebuild where the state lives (solver/particle_exchange.hpp): only
   // the particles bound for the peers leave, as packed records. Here on the host arrays;

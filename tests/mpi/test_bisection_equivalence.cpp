@@ -34,6 +34,7 @@
 #include "mpi_support.hpp"
 #include "mps/cuda_backend.hpp"
 #include "physics/pair_terms.hpp"
+#include "solver/step_backend.hpp"
 
 namespace mps::test {
 namespace {
@@ -129,10 +130,14 @@ void expect_equivalent(const char* scheme, Backend backend = Backend::kCpu,
     EXPECT_EQ(got.size() - got.count(kInactive), std::size_t(active));
   }
   const std::vector<long> work = ex->work_per_rank(*s);  // collective
-  const long sorts = s->rebuild_count();
+  const long sorts = s->rebuild_count(), split = s->backend().split_parts();
   if (world_rank() == 0)
-    std::printf("  after: %s; rank 0 sorted %ld times in %ld steps\n",
-                ex->decomposition().describe(work).c_str(), sorts, kSteps);
+    std::printf("  after: %s; rank 0 sorted %ld times in %ld steps, split %ld stages\n",
+                ex->decomposition().describe(work).c_str(), sorts, kSteps, split);
+  // The GPU's default path sends each stage's sent slots before the rest computes.
+  if (backend == Backend::kCuda && path == HaloPath::kSlots) {
+    EXPECT_GT(split, 0);
+  }
 }
 
 bool have_gpu() {
@@ -157,7 +162,13 @@ TEST(BisectionEquivalence, TextbookOnOneSharedGpu) {
   expect_equivalent("textbook", Backend::kCuda);
 }
 
-// The earlier path (the whole state through the host, the halo rebuilt every step).
+// The halo's values sent once each stage is whole (the path before the split stages).
+TEST(BisectionEquivalence, PFlowOnOneSharedGpuAfterWholeStages) {
+  if (!have_gpu()) GTEST_SKIP() << "no CUDA GPU";
+  expect_equivalent("pflow", Backend::kCuda, HaloPath::kSlotsAfterStages);
+}
+
+// The earliest path (the whole state through the host, the halo rebuilt every step).
 TEST(BisectionEquivalence, PFlowOnOneSharedGpuThroughTheHost) {
   if (!have_gpu()) GTEST_SKIP() << "no CUDA GPU";
   expect_equivalent("pflow", Backend::kCuda, HaloPath::kState);

@@ -37,10 +37,10 @@ class KeptHaloBackend final : public StepBackend {
   void sort_by_bucket() override { b_->sort_by_bucket(); }
   void request_rebuild() override { b_->request_rebuild(); }
   void move_solids(const RigidSteps& s) override { b_->move_solids(s); }
-  void viscosity_and_predict(double dt) override { b_->viscosity_and_predict(dt); }
-  void collision(double dt) override { b_->collision(dt); }
-  void density_and_pressure(double dt) override { b_->density_and_pressure(dt); }
-  void wall_pressure() override { b_->wall_pressure(); }
+  void viscosity_and_predict(double dt, StagePart s) override { b_->viscosity_and_predict(dt, s); }
+  void collision(double dt, StagePart s) override { b_->collision(dt, s); }
+  void density_and_pressure(double dt, StagePart s) override { b_->density_and_pressure(dt, s); }
+  void wall_pressure(StagePart s) override { b_->wall_pressure(s); }
   void min_pressure() override { b_->min_pressure(); }
   void gradient_and_correct(double dt) override { b_->gradient_and_correct(dt); }
   void shift() override { b_->shift(); }
@@ -67,9 +67,8 @@ class KeptHaloBackend final : public StepBackend {
   void set_halo_slots(const std::vector<int>& s, const std::vector<int>& r) override {
     b_->set_halo_slots(s, r);
   }
-  HaloBuffers pack_halo_values(HaloFields f, HaloMemory m) override {
-    return b_->pack_halo_values(f, m);
-  }
+  void pack_halo_values(HaloFields f, HaloMemory m) override { b_->pack_halo_values(f, m); }
+  HaloBuffers packed_halo_values() override { return b_->packed_halo_values(); }
   void unpack_halo_values(HaloFields f, HaloMemory m) override { b_->unpack_halo_values(f, m); }
   std::shared_ptr<ParticleCopy> copy_particles() override { return b_->copy_particles(); }
   PeerRecords take_for_peers(ExchangeKind k, const ExchangeBoxes& b) override {
