@@ -345,11 +345,14 @@ void CudaBackend::min_pressure() {
   if (!finds_least_pressure_in_gradient(cfg_)) launch_min_pressure(args());
 }
 
-void CudaBackend::gradient_and_correct(double) {
-  const StageArgs a = args();
-  launch_pressure_gradient(a);
-  launch_correct(a, dt_d_.get(), grid_.geometry(), search_.reference_positions(),
-                 shifting_ ? StepReductions{} : reductions());
+// With shifting the positions move again after the corrector: that stage goes whole.
+void CudaBackend::gradient_and_correct(double, StagePart part) {
+  if (!part_now(part, !shifting_)) return;
+  launch_pressure_gradient(args(part));
+  finish_part(part, DeferredUpdate::kCorrect, [&] {
+    launch_correct(args(), dt_d_.get(), grid_.geometry(), search_.reference_positions(),
+                   shifting_ ? StepReductions{} : reductions());
+  });
 }
 
 void CudaBackend::shift() {

@@ -37,7 +37,7 @@ class CudaBackend final : public StepBackend {
   void density_and_pressure(double dt, StagePart part) override;
   void wall_pressure(StagePart part) override;
   void min_pressure() override;
-  void gradient_and_correct(double dt) override;
+  void gradient_and_correct(double dt, StagePart part) override;
   void shift() override;
   void smooth_output_pressure() override;
   real max_fluid_speed() override;

@@ -70,10 +70,12 @@ struct StepHooks {
     kAfterCollision,     // halo positions and velocities before density (physics.collision)
     kAfterDensity,       // halo pressures (and number densities) before the gradient
     kAfterWallPressure,  // halo walls' extrapolated pressures before the gradient
+    kAfterCorrect,       // halo positions and velocities after the corrector, where the
+                         // hooks overlap it with the gradient's rest (else at kStepBegin)
   };
   virtual ~StepHooks() = default;
   virtual void at(Point point, Solver& solver) = 0;
-  // Whether the refreshes after the stages (kAfterPredict to kAfterWallPressure) come in
+  // Whether the refreshes after the stages (kAfterPredict to kAfterCorrect) come in
   // halves around the rest of the stage: send() once the stage's sent slots are computed
   // (StagePart::kSent), receive() after the rest. Otherwise at() after the whole stage.
   virtual bool overlaps() const { return false; }

@@ -151,7 +151,8 @@ class CpuBackend final : public StepBackend {
     return engine_->engine == Engine::kSimd &&
            params_.gradient_correction == GradientCorrection::kNone;
   }
-  void gradient_and_correct(double dt) override {
+  void gradient_and_correct(double dt, StagePart part) override {
+    if (part == StagePart::kRest) return;
     neighbour_pass(kGradient);
     const ParticleView p = view();
     const GridGeometry& g = grid_.geometry();

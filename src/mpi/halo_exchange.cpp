@@ -151,11 +151,15 @@ void HaloExchange::at(Point point, Solver& solver) {
     case kStepBegin:
       if (halo_due(solver))
         rebuild(solver);
-      else
+      else if (!motion_current_)
         refresh(solver, HaloFields::kMotion);  // the corrector moved the owners
+      motion_current_ = true;
       return;
     case kAfterSort:  // the split stages' sent slots, in this step's order
       if (path_ != HaloPath::kState) resolve_slots(solver);
+      motion_current_ = false;  // the stages move the owners
+      return;
+    case kAfterCorrect:  // refreshed at the next step's begin instead
       return;
     case kAfterPredict:
     case kAfterCollision:
@@ -168,16 +172,21 @@ void HaloExchange::at(Point point, Solver& solver) {
 
 // The halves of a refresh after a stage (overlaps()): the pack queued behind the
 // stage's sent part, then the messages while the backend computes the rest.
+// The corrector's refresh goes here only where the gradient splits: otherwise there is
+// no rest to overlap, and a CPU, which rebuilds the halo every step, needs none.
 void HaloExchange::send(Point point, Solver& solver) {
   Timer timer(seconds_);
-  resolve_slots(solver);
   StepBackend& backend = solver.backend();
+  if (point == kAfterCorrect && !backend.splits_stages()) return;
+  resolve_slots(solver);
   backend.pack_halo_values(fields_after(point), message_memory(backend));
 }
 
 void HaloExchange::receive(Point point, Solver& solver) {
   Timer timer(seconds_);
+  if (point == kAfterCorrect && !solver.backend().splits_stages()) return;
   exchange_values(solver, fields_after(point));
+  if (point == kAfterCorrect) motion_current_ = true;
 }
 
 // Every rank rebuilds together, when any rank's sort is due: a peer's lists hold this
@@ -214,6 +223,7 @@ std::vector<std::int64_t> HaloExchange::forget_halo() {
   std::sort(ids.begin(), ids.end());
   built_ = false;
   stale_ = true;
+  motion_current_ = false;
   return ids;
 }
 

@@ -107,8 +107,11 @@ class HaloExchange : public StepHooks {
   std::vector<int> sent_slots_, halo_slots_, sent_offset_, halo_offset_;
   std::vector<real> sent_values_, halo_values_;
   HaloPath path_;
-  bool built_ = false;     // a halo is in place
-  bool stale_ = true;      // the slots predate the halo or the latest sort
+  bool built_ = false;  // a halo is in place
+  bool stale_ = true;   // the slots predate the halo or the latest sort
+  // The halo copies' positions and velocities are their owners' (refreshed after the
+  // corrector, or at the step's begin) until the next step's stages start.
+  bool motion_current_ = false;
   long slots_sorts_ = -1;  // the solver's rebuild count the slots were resolved at
   double seconds_ = 0;
   mutable std::uint64_t bytes_sent_ = 0;  // counted where the messages go (const helpers)

@@ -46,17 +46,6 @@ MPS_HD void apply_collision(const ParticleView& p, int i, real /*dt*/) {
   p.vel[i] = collided(p, i).vel;
 }
 
-// The update a split stage's first part leaves to its second (StagePart, in
-// solver/step_backend.hpp): the halo's pack applies it to its copy of the sent slots'
-// values, as the stage's update will apply it to the particles.
-enum class DeferredUpdate { kNone, kPredict, kCollision };
-
-MPS_HD Motion motion_after(DeferredUpdate u, const ParticleView& p, int i, Vec3 gravity, real dt) {
-  if (u == DeferredUpdate::kPredict) return predicted(p, i, gravity, dt);
-  if (u == DeferredUpdate::kCollision) return collided(p, i);
-  return {p.pos[i], p.vel[i]};
-}
-
 // After a fluid particle's move: one that left the domain becomes inactive; one whose
 // state is no longer finite stays fluid, so that the step's speed check reports the fault
 // and stops the run.
@@ -68,10 +57,15 @@ MPS_HD void moved(const ParticleView& p, int i, const GridGeometry& g) {
 }
 
 // Proc 5: u = u* - dt grad P / rho, r = r* + dt (u - u*) (accel = -grad P / rho).
+MPS_HD Motion corrected(const ParticleView& p, int i, real dt) {
+  if (!is_fluid(p.type[i])) return {p.pos[i], p.vel[i]};
+  return {p.pos[i] + (dt * dt) * p.accel[i], p.vel[i] + dt * p.accel[i]};
+}
 MPS_HD void correct(const ParticleView& p, int i, real dt, const GridGeometry& g) {
   if (!is_fluid(p.type[i])) return;
-  p.vel[i] += dt * p.accel[i];
-  p.pos[i] += (dt * dt) * p.accel[i];
+  const Motion m = corrected(p, i, dt);
+  p.vel[i] = m.vel;
+  p.pos[i] = m.pos;
   moved(p, i, g);
 }
 
@@ -81,6 +75,18 @@ MPS_HD void apply_shift(const ParticleView& p, int i, const GridGeometry& g) {
   if (!is_fluid(p.type[i])) return;
   p.pos[i] += p.accel[i];
   moved(p, i, g);
+}
+
+// The update a split stage's first part leaves to its second (StagePart, in
+// solver/step_backend.hpp): the halo's pack applies it to its copy of the sent slots'
+// values, as the stage's update will apply it to the particles.
+enum class DeferredUpdate { kNone, kPredict, kCollision, kCorrect };
+
+MPS_HD Motion motion_after(DeferredUpdate u, const ParticleView& p, int i, Vec3 gravity, real dt) {
+  if (u == DeferredUpdate::kPredict) return predicted(p, i, gravity, dt);
+  if (u == DeferredUpdate::kCollision) return collided(p, i);
+  if (u == DeferredUpdate::kCorrect) return corrected(p, i, dt);
+  return {p.pos[i], p.vel[i]};
 }
 
 // Squared speed of a fluid particle (0 for others); +inf when its state is not finite,

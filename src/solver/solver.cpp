@@ -158,7 +158,13 @@ void Solver::run_stages() {
                     [&](StagePart part) { backend_->wall_pressure(part); });
   if (params_.gradient_form == GradientForm::kMinimum)
     timed(kMinPressure, [&] { backend_->min_pressure(); });
-  timed(kGradient, [&] { backend_->gradient_and_correct(dt_); });
+  // The corrector's refresh, due at the next step's begin, overlaps the gradient's rest
+  // where nothing moves the particles before then (shifting, moving solids).
+  const auto gradient = [&](StagePart part) { backend_->gradient_and_correct(dt_, part); };
+  if (params_.shifting == Shifting::kNone && params_.motions.empty())
+    stage_then_halo(kGradient, StepHooks::kAfterCorrect, gradient);
+  else
+    timed(kGradient, [&] { gradient(StagePart::kAll); });
   if (params_.shifting != Shifting::kNone) timed(kShift, [&] { backend_->shift(); });
 }
 

@@ -82,7 +82,7 @@ class StepBackend {
   // from the fluid's (physics/wall_pressure.hpp).
   virtual void wall_pressure(StagePart part) = 0;
   virtual void min_pressure() = 0;
-  virtual void gradient_and_correct(double dt) = 0;
+  virtual void gradient_and_correct(double dt, StagePart part) = 0;
   // Particle shifting after the corrector (physics.shifting; docs/physics.md section 10).
   virtual void shift() = 0;
   // Output only (output.pressure = "smoothed"): fluid pressures replaced by their

@@ -88,9 +88,9 @@ TEST_F(CudaSplitStages, SentSlotsFirstMatchTheWholeStagesBitForBit) {
         split->step();
       }
       testing::expect_same_run(*whole, *split);
-      // Every stage the peers read went in two parts: the viscosity, the collision and
-      // the density, and the walls' pressures where extrapolated.
-      const long stages = 3 + (std::string(v.wall_pressure) == "extrapolated");
+      // Every stage the peers read went in two parts: the viscosity, the collision, the
+      // density and the gradient, and the walls' pressures where extrapolated.
+      const long stages = 4 + (std::string(v.wall_pressure) == "extrapolated");
       EXPECT_EQ(split->backend().split_parts(), kSteps * stages);
       EXPECT_EQ(hooks.packs, kSteps * stages);
       EXPECT_EQ(hooks.mismatches, 0);

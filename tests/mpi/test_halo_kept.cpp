@@ -31,6 +31,10 @@ class KeptHaloBackend final : public StepBackend {
  public:
   explicit KeptHaloBackend(std::unique_ptr<StepBackend> cpu) : b_(std::move(cpu)) {}
   bool rebuild_due() const override { return asked_++ % kKeep == 0; }
+  // Says it splits, so that the hooks take the overlapped refreshes, the corrector's
+  // (StepHooks::kAfterCorrect, instead of the next step's begin) too; the CPU computes
+  // each stage whole in kSent, as StagePart allows.
+  bool splits_stages() const override { return true; }
 
   std::string name() const override { return b_->name(); }
   void set_options(const SolverOptions& o) override { b_->set_options(o); }
@@ -42,7 +46,7 @@ class KeptHaloBackend final : public StepBackend {
   void density_and_pressure(double dt, StagePart s) override { b_->density_and_pressure(dt, s); }
   void wall_pressure(StagePart s) override { b_->wall_pressure(s); }
   void min_pressure() override { b_->min_pressure(); }
-  void gradient_and_correct(double dt) override { b_->gradient_and_correct(dt); }
+  void gradient_and_correct(double dt, StagePart s) override { b_->gradient_and_correct(dt, s); }
   void shift() override { b_->shift(); }
   void smooth_output_pressure() override { b_->smooth_output_pressure(); }
   real max_fluid_speed() override { return b_->max_fluid_speed(); }
@@ -98,7 +102,10 @@ Case kept_halo_case(std::vector<std::string> sets = {}, const std::string& skin 
   return load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml", sets);
 }
 
-void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-3,
+// The bound: 13 times the rounding spread of 4 ranks (7.5e-6 l0 in 400 steps; 0 at 2 and
+// 3). Left stale, the corrector's refresh (the viscosity then reads the halo's motion of
+// the step before) puts the 2 ranks 2.8e-4 l0 off.
+void expect_kept_halo_matches_one_rank(const Case& c, double tolerance_l0 = 1e-4,
                                        BackendFactory backend = make_kept_halo_backend,
                                        SolverOptions options = one_thread()) {
   constexpr long kSteps = 400;
