@@ -22,7 +22,7 @@
 #          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
 #          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
 #          MPI_OLD (the same for the MPI runs: an earlier MPI build's slots path),
-#          MPI_LONG_RANKS, MPI_LONG_STEPS (longer MPI runs, slots path: ranks, steps),
+#          MPI_LONG_RANKS, MPI_LONG_STEPS, MPI_LONG_HALOS (longer MPI runs: ranks, steps, paths),
 #          MPI_MPS (1: the MPI runs on the slots path under the CUDA MPS daemon too),
 #          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T, BIG_OPTS (obstacle3d at these spacings:
 #          the largest runs; BIG_OPTS: more mpsflow options, e.g. --one-copy), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
@@ -63,40 +63,39 @@ if [ "${MPI:-0}" = 1 ]; then
   fi
   # MPI_HALOS: the halo paths to run (slots: each stage's sent slots first; after:
   # slots-after-stages; state), old (MPI_OLD's slots path), mps and mpsafter (slots and
-  # after under the MPS daemon).
+  # after under the MPS daemon). mpi_run RANKS HALO STEPS TAG: one run of dambreak.toml.
+  mpi_run() {
+    local r=$1 h=$2 steps=$3 tag=$4_$1_$2
+    local bin=$B/mpsflow halo=$h
+    [ $h = after ] && halo=slots-after-stages
+    [ $h = old ] && bin=$MPI_OLD/mpsflow halo=slots
+    [ $h = mps ] && { halo=slots; nvidia-cuda-mps-control -d; }
+    [ $h = mpsafter ] && { halo=slots-after-stages; nvidia-cuda-mps-control -d; }
+    local s0=$EPOCHREALTIME
+    timeout 60 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$bin" run cases/dambreak.toml \
+      --backend cuda --steps $steps --out /tmp/$tag --overwrite --quiet \
+      $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$halo\"" ) > "$OUT/$tag.txt" 2>&1
+    local rc=$? e0=$EPOCHREALTIME
+    cp /tmp/$tag/run.log "$OUT/$tag.log" 2>/dev/null
+    printf 'ranks %d halo %-8s steps %d rc %d wall %.3f s | %s | %s | %s | %s\n' $r $h $steps $rc \
+      "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/$tag/run.log | cut -c11-)" \
+      "$(grep -E '^halo ' /tmp/$tag/run.log | cut -c11-)" \
+      "$(grep -E '^rebuilds' /tmp/$tag/run.log | cut -c11-)" \
+      "$(grep -E '^parts' /tmp/$tag/run.log | grep -o 'halo [a-z-]*:[^)]*')" | tee -a "$OUT/mpi_runs.txt"
+    [[ $h = mps* ]] && { echo quit | nvidia-cuda-mps-control; sleep 1; }
+  }
   for r in ${MPI_RUN_RANKS:-1 2 4}; do
     for h in ${MPI_HALOS:-slots state} ${MPI_OLD:+old} ${CUDA_MPS_PIPE_DIRECTORY:+mps}; do
       [ $r = 1 ] && [ $h != slots ] && continue
-      bin=$B/mpsflow halo=$h
-      [ $h = after ] && halo=slots-after-stages
-      [ $h = old ] && bin=$MPI_OLD/mpsflow halo=slots
-      [ $h = mps ] && { halo=slots; nvidia-cuda-mps-control -d; }
-      [ $h = mpsafter ] && { halo=slots-after-stages; nvidia-cuda-mps-control -d; }
-      s0=$EPOCHREALTIME
-      timeout 40 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$bin" run cases/dambreak.toml \
-        --backend cuda --steps 300 --out /tmp/mpi_${r}_$h --overwrite --quiet \
-        $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$halo\"" ) > "$OUT/mpi_${r}_$h.txt" 2>&1
-      rc=$?; e0=$EPOCHREALTIME
-      cp /tmp/mpi_${r}_$h/run.log "$OUT/mpi_${r}_$h.log" 2>/dev/null
-      printf 'ranks %d halo %-5s rc %d wall %.3f s | %s | %s | %s | %s\n' $r $h $rc \
-        "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
-        "$(grep -E '^halo ' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
-        "$(grep -E '^rebuilds' /tmp/mpi_${r}_$h/run.log | cut -c11-)" \
-        "$(grep -E '^parts' /tmp/mpi_${r}_$h/run.log | grep -o 'halo [a-z]*:[^)]*')" | tee -a "$OUT/mpi_runs.txt"
-      [[ $h = mps* ]] && { echo quit | nvidia-cuda-mps-control; sleep 1; }
+      mpi_run $r $h 300 mpi
     done
   done
-  for r in ${MPI_LONG_RANKS:-}; do  # past the calm start: the violent phase rebuilds often
-    s0=$EPOCHREALTIME
-    timeout 60 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$B/mpsflow" run cases/dambreak.toml \
-      --backend cuda --steps ${MPI_LONG_STEPS:-3000} --out /tmp/mpil_$r --overwrite --quiet \
-      > "$OUT/mpil_$r.txt" 2>&1
-    rc=$?; e0=$EPOCHREALTIME
-    cp /tmp/mpil_$r/run.log "$OUT/mpil_$r.log" 2>/dev/null
-    printf 'ranks %d slots %s steps rc %d wall %.3f s | %s | %s | %s\n' $r "${MPI_LONG_STEPS:-3000}" $rc \
-      "$(python3 -c "print($e0 - $s0)")" "$(grep -E '^step ' /tmp/mpil_$r/run.log | cut -c11-)" \
-      "$(grep -E '^halo ' /tmp/mpil_$r/run.log | cut -c11-)" \
-      "$(grep -E '^rebuilds' /tmp/mpil_$r/run.log | cut -c11-)" | tee -a "$OUT/mpi_runs.txt"
+  # past the calm start: the violent phase rebuilds often (MPI_LONG_HALOS: as MPI_HALOS)
+  for r in ${MPI_LONG_RANKS:-}; do
+    for h in ${MPI_LONG_HALOS:-slots}; do
+      [ $r = 1 ] && [ $h != slots ] && continue
+      mpi_run $r $h ${MPI_LONG_STEPS:-3000} mpil
+    done
   done
   el mpi_runs
 fi
