@@ -35,6 +35,22 @@ std::string cuda_device_description() {
   return s.str();
 }
 
+std::string cuda_device_uuid() {
+  if (cuda_device_count() == 0) return "";
+  int dev = 0;
+  cudaDeviceProp prop{};
+  MPS_CUDA_CHECK(cudaGetDevice(&dev));
+  MPS_CUDA_CHECK(cudaGetDeviceProperties(&prop, dev));
+  static const char* kHex = "0123456789abcdef";
+  std::string s;
+  for (char byte : prop.uuid.bytes) {
+    const auto b = static_cast<unsigned char>(byte);
+    s += kHex[b >> 4];
+    s += kHex[b & 15];
+  }
+  return s;
+}
+
 namespace {
 
 // Under mpirun each rank takes the GPU of its node-local rank (round robin, so several

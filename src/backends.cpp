@@ -16,6 +16,9 @@ int cuda_device_count() {
 std::string cuda_device_description() {
   return "";
 }
+std::string cuda_device_uuid() {
+  return "";
+}
 std::unique_ptr<StepBackend> make_cuda_backend(const StepContext&, ParticleSet,
                                                const SolverOptions&) {
   throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");

@@ -10,5 +10,8 @@ namespace mps {
 int cuda_device_count();
 // "NVIDIA H100 80GB HBM3, 132 SMs, 79.1 GiB" for the current device, "" when none.
 std::string cuda_device_description();
+// The current device's 16-byte UUID as 32 hex digits (ranks that print the same share a
+// GPU, whatever CUDA_VISIBLE_DEVICES numbers it), "" when none.
+std::string cuda_device_uuid();
 
 }  // namespace mps

@@ -338,7 +338,7 @@ std::string device_text(Backend backend) {
 // Ranks of this node beyond its GPUs share them (the CUDA backend takes them round
 // robin). Their kernels run side by side only under the CUDA MPS daemon; without it the
 // GPU is time-shared, 2.6-3.9x slower a step at 2 and 4 ranks on an H100, and the split
-// stages' overlap makes it 1.4-1.6x slower still (docs/scaling.md).
+// stages' overlap would make it 1.4-1.6x slower still (halo_path_for; docs/scaling.md).
 std::string gpu_sharing_text(Backend backend) {
   const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_SIZE");
   const int devices = backend == Backend::kCuda ? cuda_device_count() : 0;
@@ -346,8 +346,8 @@ std::string gpu_sharing_text(Backend backend) {
   return "gpus      " + std::string(local) + " ranks on this node share its " +
          std::to_string(devices) +
          " GPU(s); their kernels run side by side only under the CUDA MPS daemon "
-         "(nvidia-cuda-mps-control -d before mpirun); without it parallel.halo = "
-         "\"slots-after-stages\" is faster (docs/scaling.md)\n";
+         "(nvidia-cuda-mps-control -d before mpirun); without it the halo's values go "
+         "after whole stages unless the case names parallel.halo (docs/scaling.md)\n";
 }
 
 int omp_threads() {

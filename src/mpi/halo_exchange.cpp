@@ -5,10 +5,13 @@
 #endif
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
+#include "mps/cuda_backend.hpp"
 #include "physics/pair_terms.hpp"
 #include "solver/step_backend.hpp"
 
@@ -23,6 +26,36 @@ bool mpi_takes_device_memory() {
 #else
   return false;
 #endif
+}
+
+GpuSharing gpu_sharing(MPI_Comm comm) {
+  GpuSharing s;
+  MPI_Comm node = MPI_COMM_NULL;
+  MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+  int ranks = 1;
+  MPI_Comm_size(node, &ranks);
+  std::string mine = cuda_device_uuid();
+  mine.resize(32, ' ');  // "" where there is none: no GPU to share
+  std::string all(std::size_t(ranks) * 32, ' ');
+  MPI_Allgather(mine.data(), 32, MPI_CHAR, all.data(), 32, MPI_CHAR, node);
+  MPI_Comm_free(&node);
+  for (int r = 0; r < ranks && mine.front() != ' '; ++r)
+    s.ranks_on_gpu += all.compare(std::size_t(r) * 32, 32, mine) == 0;
+  const char* dir = std::getenv("CUDA_MPS_PIPE_DIRECTORY");
+  std::error_code error;
+  s.mps_daemon = std::filesystem::exists(
+      std::filesystem::path(dir != nullptr && *dir != 0 ? dir : "/tmp/nvidia-mps") / "control",
+      error);
+  int shared = s.ranks_on_gpu > 1 && !s.mps_daemon;
+  MPI_Allreduce(MPI_IN_PLACE, &shared, 1, MPI_INT, MPI_LOR, comm);
+  s.time_shared = shared != 0;
+  return s;
+}
+
+HaloPath halo_path_for(HaloPath asked, bool asked_by_case, bool state_on_device,
+                       const GpuSharing& sharing) {
+  if (asked_by_case || asked != HaloPath::kSlots) return asked;
+  return state_on_device && sharing.time_shared ? HaloPath::kSlotsAfterStages : asked;
 }
 
 namespace {

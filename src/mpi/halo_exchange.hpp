@@ -33,6 +33,26 @@ namespace mps {
 // (Open MPI's MPIX_Query_cuda_support).
 bool mpi_takes_device_memory();
 
+// How the ranks share their GPUs.
+struct GpuSharing {
+  int ranks_on_gpu = 0;     // the ranks of this node on this rank's GPU (0: none)
+  bool mps_daemon = false;  // the CUDA MPS daemon's control pipe is there
+  // On some rank several ranks' processes take turns on one GPU: without the daemon
+  // their kernels never run side by side.
+  bool time_shared = false;
+};
+// Collective over comm: the ranks of this node whose current CUDA device has this
+// rank's UUID, whether the MPS daemon's control pipe exists ($CUDA_MPS_PIPE_DIRECTORY,
+// else /tmp/nvidia-mps), and whether any rank's GPU is time-shared (the ranks must
+// agree on the halo path: its messages differ).
+GpuSharing gpu_sharing(MPI_Comm comm);
+// The halo path a run takes: the case's, else the split stages (kSlots), except where
+// the state is on a time-shared GPU: there a rank's queued rest of a split stage holds
+// the GPU while the other ranks' packs, which its messages wait for, queue behind it
+// (1.4-1.6x slower steps, profiling/RESULTS.md), so the values go after whole stages.
+HaloPath halo_path_for(HaloPath asked, bool asked_by_case, bool state_on_device,
+                       const GpuSharing& sharing);
+
 class HaloExchange : public StepHooks {
  public:
   // id_count: one more than the largest particle id of the whole run (ids index arrays).

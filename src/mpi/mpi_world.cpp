@@ -12,6 +12,7 @@
 #include "mpi/parallel_hdf5.hpp"
 #include "mpi/rank_solver.hpp"
 #include "neighbour/bucket_grid.hpp"
+#include "solver/step_backend.hpp"
 
 namespace mps {
 namespace {
@@ -25,7 +26,8 @@ class BoxPartition final : public Partition {
       : comm_(comm),
         grid_(physics),
         d_(decompose(run.decomposition, grid_, all, ranks(comm))),
-        halo_(run.halo) {
+        halo_(run.halo),
+        halo_given_(run.halo_given) {
     std::int64_t ids = 0;
     for (std::int64_t id : all.id) ids = std::max(ids, id + 1);
     id_count_ = ids;
@@ -38,7 +40,16 @@ class BoxPartition final : public Partition {
     mine.sort_by_id();
     return mine;
   }
-  void attach(Solver& s) override { exchange_ = attach_exchange(comm_, id_count_, d_, s, halo_); }
+  void attach(Solver& s) override {
+    const GpuSharing sharing = gpu_sharing(comm_);
+    const HaloPath asked = halo_;
+    halo_ = halo_path_for(asked, halo_given_, s.backend().state_on_device(), sharing);
+    if (halo_ != asked)
+      halo_why_ = " (not " + std::string(to_string(asked)) +
+                  ": ranks time-share a GPU, no CUDA MPS daemon; " +
+                  std::to_string(sharing.ranks_on_gpu) + " on rank 0's)";
+    exchange_ = attach_exchange(comm_, id_count_, d_, s, halo_);
+  }
   std::string between_steps(Solver& s) override {
     if (s.step_count() == 0 || s.step_count() % kRebalanceEvery != 0) return "";
     const Decomposition before = exchange_->decomposition();
@@ -61,7 +72,7 @@ class BoxPartition final : public Partition {
     return std::string(to_string(exchange_->decomposition().kind())) + ", " +
            exchange_->decomposition().describe(exchange_->work_per_rank(s)) +
            " (rebalanced every " + std::to_string(kRebalanceEvery) + " steps; halo " +
-           to_string(halo_) + ": " + exchange_->describe_messages(s) + ")";
+           to_string(halo_) + halo_why_ + ": " + exchange_->describe_messages(s) + ")";
   }
   double exchange_seconds() const override { return exchange_ ? exchange_->seconds() : 0; }
   double exchange_bytes() const override { return exchange_ ? double(exchange_->bytes_sent()) : 0; }
@@ -76,6 +87,8 @@ class BoxPartition final : public Partition {
   BucketGrid grid_;
   Decomposition d_;
   HaloPath halo_;
+  bool halo_given_;
+  std::string halo_why_;  // where the path is not the one asked for
   int rank_ = 0;
   std::int64_t id_count_ = 0;
   std::unique_ptr<HaloExchange> exchange_;

@@ -2,7 +2,7 @@
 add_executable(mps_tests_mpi test_main.cpp test_decomposition.cpp test_rank_equivalence.cpp
                              test_distributed_run.cpp test_restart_ranks.cpp
                              test_bisection.cpp test_bisection_equivalence.cpp
-                             test_halo_kept.cpp test_parallel_output.cpp)
+                             test_halo_kept.cpp test_parallel_output.cpp test_gpu_sharing.cpp)
 target_include_directories(mps_tests_mpi PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(mps_tests_mpi PRIVATE ${MPS_WARNINGS})
 target_link_libraries(mps_tests_mpi PRIVATE mps_app GTest::gtest)
