@@ -521,11 +521,17 @@ const std::vector<std::int64_t>& CudaBackend::local_ids() {
   return ids_;
 }
 
-void CudaBackend::set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) {
-  sent_slots_d_.resize(sent.size());
-  received_slots_d_.resize(received.size());
-  sent_slots_d_.upload(sent.data(), sent.size(), stream_);
-  received_slots_d_.upload(received.data(), received.size(), stream_);
+void CudaBackend::set_halo_slots(const HaloSlots& s) {
+  const auto put = [&](DeviceBuffer<int>& d, const std::vector<int>& slots) {
+    d.resize(slots.size());
+    d.upload(slots.data(), slots.size(), stream_);
+  };
+  put(sent_slots_d_, s.sent);
+  put(received_slots_d_, s.received);
+  put(sent_fluid_slots_d_, s.sent_fluid);
+  put(received_fluid_slots_d_, s.received_fluid);
+  const std::vector<int>& sent = s.sent;
+  const std::vector<int>& received = s.received;
   sent_flags_d_.resize(host_.size());
   if (host_.size() > 0)
     MPS_CUDA_CHECK(cudaMemsetAsync(sent_flags_d_.get(), 0, host_.size(), stream_));
@@ -545,10 +551,12 @@ void CudaBackend::set_halo_slots(const std::vector<int>& sent, const std::vector
 // percent of the particles) are queued; the event after them is what MPI waits for,
 // while whatever is queued behind them (a split stage's rest) runs on.
 void CudaBackend::pack_halo_values(HaloFields fields, HaloMemory memory) {
-  const int count = int(sent_slots_d_.size());
+  const DeviceBuffer<int>& slots =
+      fields == HaloFields::kFluidMotion ? sent_fluid_slots_d_ : sent_slots_d_;
+  const int count = int(slots.size());
   const std::size_t n = std::size_t(count) * halo_width(fields);
-  launch_pack_halo(device_view(), fields, {deferred_, k_.gravity, dt_d_.get()}, sent_slots_d_.get(),
-                   count, sent_values_d_.get(), stream_);
+  launch_pack_halo(device_view(), fields, {deferred_, k_.gravity, dt_d_.get()}, slots.get(), count,
+                   sent_values_d_.get(), stream_);
   if (memory == HaloMemory::kHost && n > 0)
     MPS_CUDA_CHECK(cudaMemcpyAsync(sent_values_h_.get(), sent_values_d_.get(), n * sizeof(real),
                                    cudaMemcpyDeviceToHost, stream_));
@@ -566,13 +574,14 @@ HaloBuffers CudaBackend::packed_halo_values() {
 // The upload from pinned memory is asynchronous: the stream reaches the next pack's
 // event, which MPI waits for before it writes the buffer again, only after it.
 void CudaBackend::unpack_halo_values(HaloFields fields, HaloMemory memory) {
-  const int count = int(received_slots_d_.size());
+  const DeviceBuffer<int>& slots =
+      fields == HaloFields::kFluidMotion ? received_fluid_slots_d_ : received_slots_d_;
+  const int count = int(slots.size());
   const std::size_t n = std::size_t(count) * halo_width(fields);
   if (memory == HaloMemory::kHost && n > 0)
     MPS_CUDA_CHECK(cudaMemcpyAsync(received_values_d_.get(), received_values_h_.get(),
                                    n * sizeof(real), cudaMemcpyHostToDevice, stream_));
-  launch_unpack_halo(device_view(), fields, received_slots_d_.get(), count,
-                     received_values_d_.get(), stream_);
+  launch_unpack_halo(device_view(), fields, slots.get(), count, received_values_d_.get(), stream_);
 }
 
 const std::vector<Vec3>& CudaBackend::host_accel() {

@@ -67,7 +67,7 @@ class CudaBackend final : public StepBackend {
 
   bool rebuild_due() const override { return search_.due(cfg_); }
   const std::vector<std::int64_t>& local_ids() override;
-  void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override;
+  void set_halo_slots(const HaloSlots& slots) override;
   bool state_on_device() const override { return true; }
   // The engines with a thread (or a few lanes) per particle compute the sent slots alone:
   // the others' blocks stage whole buckets, so a part would cost a whole pass.
@@ -148,7 +148,7 @@ class CudaBackend final : public StepBackend {
   // A decomposed run's halo: ids in the device order, the slots, the packed values on
   // the device and their pinned host copies (HaloMemory::kHost).
   std::vector<std::int64_t> ids_;
-  DeviceBuffer<int> sent_slots_d_, received_slots_d_;
+  DeviceBuffer<int> sent_slots_d_, received_slots_d_, sent_fluid_slots_d_, received_fluid_slots_d_;
   DeviceBuffer<real> sent_values_d_, received_values_d_;
   PinnedBuffer<real> sent_values_h_, received_values_h_;
   // The split stages (StagePart): 1 for each sent slot of the order after sort number

@@ -13,7 +13,7 @@ namespace mps::cuda {
 void launch_pack_halo(const ParticleView& p, HaloFields f, const PackUpdate& update,
                       const int* slots, int count, real* out, cudaStream_t stream) {
   const int w = halo_width(f);
-  if (f != HaloFields::kMotion || update.kind == DeferredUpdate::kNone) {
+  if (f == HaloFields::kPressure || update.kind == DeferredUpdate::kNone) {
     launch_per_particle(count, stream, "pack halo",
                         [=] __device__(int k) { pack_halo(f, p, slots[k], out + k * w); });
     return;

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Time per step of the dam break on N GPUs, from measured inputs (docs/scaling.md).
 
-t_step = t_compute + t_halo, no overlap (the device-halo design of issue 15 would hide
-t_halo behind the interior work where t_halo < t_compute):
+t_step = t_compute + t_halo without overlap, and max(t_compute, t_halo) at best with the
+split stages (parallel.halo = "slots": each stage's rest computes while its values travel):
   t_compute = (particles / ranks) * imbalance / R
   t_halo    = exchanges * latency + halo_max * bytes_per_copy / bandwidth
 Every input is printed with its source; run `profiling/scaling_model.py` to rebuild the

@@ -224,20 +224,19 @@ class CpuBackend final : public StepBackend {
   const std::vector<std::int64_t>& local_ids() override {
     return particles_.id;
   }
-  void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) override {
-    sent_slots_ = sent;
-    received_slots_ = received;
+  void set_halo_slots(const HaloSlots& slots) override {
+    slots_ = slots;
   }
   // The host arrays serve either memory: there is no other.
   void pack_halo_values(HaloFields fields, HaloMemory) override {
-    pack_halo_slots(fields, view(), sent_slots_, sent_values_);
-    received_values_.resize(received_slots_.size() * halo_width(fields));
+    pack_halo_slots(fields, view(), slots_.sent_for(fields), sent_values_);
+    received_values_.resize(slots_.received_for(fields).size() * halo_width(fields));
   }
   HaloBuffers packed_halo_values() override {
     return {sent_values_.data(), received_values_.data()};
   }
   void unpack_halo_values(HaloFields fields, HaloMemory) override {
-    unpack_halo_slots(fields, view(), received_slots_, received_values_);
+    unpack_halo_slots(fields, view(), slots_.received_for(fields), received_values_);
   }
 
  private:
@@ -261,7 +260,7 @@ class CpuBackend final : public StepBackend {
   std::vector<Vec3> accel_;
   std::vector<real> min_pressure_;
   std::vector<int> sort_keys_, order_;
-  std::vector<int> sent_slots_, received_slots_;  // a decomposed run's halo
+  HaloSlots slots_;  // a decomposed run's halo
   std::vector<real> sent_values_, received_values_;
   CandidateSoa soa_;           // scratch of the SIMD density pass
   CandidateSoa momentum_soa_;  // and of its viscosity, collision and gradient passes

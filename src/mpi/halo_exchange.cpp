@@ -138,8 +138,9 @@ void HaloExchange::set_decomposition(Decomposition d) {
   for (std::size_t k = 0; k < peers_.size(); ++k) peer_index_[peers_[k]] = int(k);
   peer_boxes_.clear();
   for (int q : peers_) peer_boxes_.push_back(cell_box(d_.box(q)));
-  for (auto* v : {&sent_ids_, &halo_ids_}) v->assign(peers_.size(), {});
-  for (auto* v : {&sent_slots_, &halo_slots_}) v->assign(peers_.size(), {});
+  for (auto* v : {&sent_ids_, &halo_ids_, &sent_fluid_ids_, &halo_fluid_ids_})
+    v->assign(peers_.size(), {});
+  slots_ = {};
   stale_ = true;
 }
 
@@ -171,10 +172,11 @@ HaloExchange::PerPeer<T> HaloExchange::swap(const PerPeer<T>& send) const {
 }
 
 namespace {
+// After a stage only the fluid has moved: walls move between steps (moving solids).
 HaloFields fields_after(StepHooks::Point point) {
   return point == StepHooks::kAfterDensity || point == StepHooks::kAfterWallPressure
              ? HaloFields::kPressure
-             : HaloFields::kMotion;
+             : HaloFields::kFluidMotion;
 }
 }  // namespace
 
@@ -253,6 +255,7 @@ std::vector<std::int64_t> HaloExchange::forget_halo() {
     for (std::int64_t id : peer) is_halo_[id] = 0, ids.push_back(id);
     peer.clear();
   }
+  for (auto& peer : halo_fluid_ids_) peer.clear();
   std::sort(ids.begin(), ids.end());
   built_ = false;
   stale_ = true;
@@ -274,15 +277,21 @@ void HaloExchange::rebuild_with(State& state) {
                     concat(swap(state.take_for_peers(ExchangeKind::kMigrate, b))));
   const PeerRecords out = state.take_for_peers(ExchangeKind::kHalo, b);
   const PeerRecords in = swap(out);
-  for (std::size_t k = 0; k < peers_.size(); ++k) {
-    sent_ids_[k].clear();
-    for (std::size_t m = 0; m < record_count(out[k]); ++m)
-      sent_ids_[k].push_back(record_id(out[k].data() + m * kParticleRecordBytes));
-    for (std::size_t m = 0; m < record_count(in[k]); ++m) {
-      const std::int64_t id = record_id(in[k].data() + m * kParticleRecordBytes);
-      is_halo_[id] = 1;
-      halo_ids_[k].push_back(id);
+  // Both sides see the same records, so they agree on the fluid ones.
+  const auto list = [](const Records& r, std::vector<std::int64_t>& all,
+                       std::vector<std::int64_t>& fluid) {
+    all.clear();
+    fluid.clear();
+    for (std::size_t m = 0; m < record_count(r); ++m) {
+      const unsigned char* record = r.data() + m * kParticleRecordBytes;
+      all.push_back(record_id(record));
+      if (is_fluid(record_type(record))) fluid.push_back(all.back());
     }
+  };
+  for (std::size_t k = 0; k < peers_.size(); ++k) {
+    list(out[k], sent_ids_[k], sent_fluid_ids_[k]);
+    list(in[k], halo_ids_[k], halo_fluid_ids_[k]);
+    for (std::int64_t id : halo_ids_[k]) is_halo_[id] = 1;
   }
   state.add_records(ExchangeKind::kHalo, concat(in));
   built_ = true;
@@ -325,9 +334,11 @@ void HaloExchange::resolve_slots(Solver& solver) {
       offset.push_back(int(slots.size()));
     }
   };
-  flatten(sent_ids_, sent_slots_, sent_offset_);
-  flatten(halo_ids_, halo_slots_, halo_offset_);
-  if (path_ != HaloPath::kState) backend.set_halo_slots(sent_slots_, halo_slots_);
+  flatten(sent_ids_, slots_.sent, sent_offset_);
+  flatten(halo_ids_, slots_.received, halo_offset_);
+  flatten(sent_fluid_ids_, slots_.sent_fluid, sent_fluid_offset_);
+  flatten(halo_fluid_ids_, slots_.received_fluid, halo_fluid_offset_);
+  if (path_ != HaloPath::kState) backend.set_halo_slots(slots_);
   stale_ = false;
   slots_sorts_ = solver.rebuild_count();
 }
@@ -339,10 +350,10 @@ void HaloExchange::refresh(Solver& solver, HaloFields fields) {
     solver.pull_host();
     resolve_slots(solver);
     const ParticleView v = host_view(solver.local_particles());
-    pack_halo_slots(fields, v, sent_slots_, sent_values_);
-    halo_values_.resize(std::size_t(halo_offset_.back()) * halo_width(fields));
-    swap_values(halo_width(fields), sent_values_.data(), halo_values_.data());
-    unpack_halo_slots(fields, v, halo_slots_, halo_values_);
+    pack_halo_slots(fields, v, slots_.sent_for(fields), sent_values_);
+    halo_values_.resize(slots_.received_for(fields).size() * halo_width(fields));
+    swap_values(fields, sent_values_.data(), halo_values_.data());
+    unpack_halo_slots(fields, v, slots_.received_for(fields), halo_values_);
     solver.push_host(false);
     return;
   }
@@ -356,7 +367,7 @@ void HaloExchange::refresh(Solver& solver, HaloFields fields) {
 void HaloExchange::exchange_values(Solver& solver, HaloFields fields) {
   StepBackend& backend = solver.backend();
   const HaloBuffers b = backend.packed_halo_values();
-  swap_values(halo_width(fields), b.sent, b.received);
+  swap_values(fields, b.sent, b.received);
   backend.unpack_halo_values(fields, message_memory(backend));
 }
 
@@ -379,19 +390,22 @@ std::string HaloExchange::describe_messages(Solver& solver) const {
          when;
 }
 
-// `sent` to the peers, the peers' into `received`: `width` reals a slot, peer k's from
-// its slot offset.
-void HaloExchange::swap_values(int width, const real* sent, real* received) {
+// `sent` to the peers, the peers' into `received`: the fields' reals a slot, peer k's from
+// its slot offset in the fields' slots.
+void HaloExchange::swap_values(HaloFields fields, const real* sent, real* received) {
+  const bool fluid = fields == HaloFields::kFluidMotion;
+  const std::vector<int>& out = fluid ? sent_fluid_offset_ : sent_offset_;
+  const std::vector<int>& in = fluid ? halo_fluid_offset_ : halo_offset_;
+  const int width = halo_width(fields);
   const std::size_t n = peers_.size();
   std::vector<MPI_Request> req(2 * n);
   const int b = int(sizeof(real)) * width;
   for (std::size_t k = 0; k < n; ++k) {
-    MPI_Irecv(received + std::size_t(halo_offset_[k]) * width,
-              (halo_offset_[k + 1] - halo_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_, &req[k]);
-    MPI_Isend(sent + std::size_t(sent_offset_[k]) * width,
-              (sent_offset_[k + 1] - sent_offset_[k]) * b, MPI_BYTE, peers_[k], 0, comm_,
-              &req[n + k]);
-    bytes_sent_ += std::uint64_t(sent_offset_[k + 1] - sent_offset_[k]) * std::uint64_t(b);
+    MPI_Irecv(received + std::size_t(in[k]) * width, (in[k + 1] - in[k]) * b, MPI_BYTE, peers_[k],
+              0, comm_, &req[k]);
+    MPI_Isend(sent + std::size_t(out[k]) * width, (out[k + 1] - out[k]) * b, MPI_BYTE, peers_[k], 0,
+              comm_, &req[n + k]);
+    bytes_sent_ += std::uint64_t(out[k + 1] - out[k]) * std::uint64_t(b);
   }
   MPI_Waitall(int(req.size()), req.data(), MPI_STATUSES_IGNORE);
 }

@@ -107,7 +107,7 @@ class HaloExchange : public StepHooks {
   void refresh(Solver& solver, HaloFields fields);
   void exchange_values(Solver& solver, HaloFields fields);
   static HaloMemory message_memory(const StepBackend& backend);
-  void swap_values(int width, const real* sent, real* received);
+  void swap_values(HaloFields fields, const real* sent, real* received);
   template <class T>
   void swap_known(const PerPeer<T>& send, PerPeer<T>& recv) const;
   template <class T>
@@ -122,9 +122,12 @@ class HaloExchange : public StepHooks {
   GridGeometry g_;
   std::vector<std::uint8_t> is_halo_;  // by id
   std::vector<int> slot_;              // by id: local index after the latest sort
-  PerPeer<std::int64_t> sent_ids_, halo_ids_;
-  // Local slots after the latest sort, all peers' in one list (peer k's from offset[k]).
-  std::vector<int> sent_slots_, halo_slots_, sent_offset_, halo_offset_;
+  // The copies' ids by peer, in the messages' order: every one, and the fluid ones.
+  PerPeer<std::int64_t> sent_ids_, halo_ids_, sent_fluid_ids_, halo_fluid_ids_;
+  // Local slots after the latest sort, all peers' in one list (peer k's from offset[k] of
+  // the list's offsets: all, fluid).
+  HaloSlots slots_;
+  std::vector<int> sent_offset_, halo_offset_, sent_fluid_offset_, halo_fluid_offset_;
   std::vector<real> sent_values_, halo_values_;
   HaloPath path_;
   bool built_ = false;  // a halo is in place

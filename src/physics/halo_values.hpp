@@ -12,13 +12,30 @@
 namespace mps {
 
 enum class HaloFields {
-  kMotion,    // position and velocity: after the corrector, the prediction and the collision
-  kPressure,  // pressure, number density and compression: after the density stage
+  kMotion,       // position and velocity of every copy: at the step's begin (after the
+                 // corrector, and after the moving solids' walls moved)
+  kFluidMotion,  // position and velocity of the fluid copies alone: after the
+                 // prediction, the collision and the corrector (walls move only between
+                 // steps, before the step's begin)
+  kPressure,     // pressure, number density and compression: after the density stage
 };
 
 MPS_HD constexpr int halo_width(HaloFields f) {
-  return f == HaloFields::kMotion ? 6 : 3;
+  return f == HaloFields::kPressure ? 3 : 6;
 }
+
+// The slots of a decomposed run's halo, in its messages' order: the local particles that
+// went out as copies to the peers (sent) and the copies here (received), every one and
+// the fluid ones among them (HaloFields::kFluidMotion).
+struct HaloSlots {
+  std::vector<int> sent, received, sent_fluid, received_fluid;
+  const std::vector<int>& sent_for(HaloFields f) const {
+    return f == HaloFields::kFluidMotion ? sent_fluid : sent;
+  }
+  const std::vector<int>& received_for(HaloFields f) const {
+    return f == HaloFields::kFluidMotion ? received_fluid : received;
+  }
+};
 
 // Where a refresh's packed values are when MPI sends and receives them: host memory
 // (pinned where the state is on a GPU), or the GPU's own for a CUDA-aware MPI library.
@@ -36,7 +53,7 @@ MPS_HD void pack_motion(Vec3 r, Vec3 u, real* out) {
 }
 
 MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
-  if (f == HaloFields::kMotion) {
+  if (f != HaloFields::kPressure) {
     pack_motion(p.pos[i], p.vel[i], out);
   } else {
     out[0] = p.pressure[i], out[1] = p.number_density[i], out[2] = p.compression[i];
@@ -46,7 +63,7 @@ MPS_HD void pack_halo(HaloFields f, const ParticleView& p, int i, real* out) {
 // The copy keeps its own type (a fluid copy is a wall here); the GPU's packed points
 // follow the position.
 MPS_HD void unpack_halo(HaloFields f, const ParticleView& p, int i, const real* in) {
-  if (f == HaloFields::kMotion) {
+  if (f != HaloFields::kPressure) {
     p.pos[i] = {in[0], in[1], in[2]};
     p.vel[i] = {in[3], in[4], in[5]};
     if (p.pos4) p.pos4[i] = {in[0], in[1], in[2], real(p.type[i])};

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <stdexcept>
+#include <type_traits>
 
 #include "physics/pair_terms.hpp"
 
@@ -52,17 +54,32 @@ void remove_ids(ParticleSet& p, const std::vector<std::int64_t>& sorted_ids) {
   p.remove_marked(drop);
 }
 
-std::int64_t record_id(const unsigned char* record) {
+namespace {
+// The field `wanted` of a packed record, found by the field list's order and sizes.
+template <class T>
+T record_field(const unsigned char* record, const char* wanted, T value) {
   static const ParticleSet layout;  // the field list's types, in order
-  std::int64_t id = -1;
   std::size_t offset = 0;
   for_each_field(
       [&](const char* name, const auto& field) {
-        if (std::strcmp(name, "id") == 0) std::memcpy(&id, record + offset, sizeof id);
+        static_assert(std::is_trivially_copyable_v<std::decay_t<decltype(field[0])>>);
+        if (std::strcmp(name, wanted) == 0) {
+          if (sizeof(field[0]) != sizeof value) throw std::logic_error("record field size");
+          std::memcpy(&value, record + offset, sizeof value);
+        }
         offset += sizeof(field[0]);
       },
       layout);
-  return id;
+  return value;
+}
+}  // namespace
+
+std::int64_t record_id(const unsigned char* record) {
+  return record_field<std::int64_t>(record, "id", -1);
+}
+
+std::int8_t record_type(const unsigned char* record) {
+  return record_field<std::int8_t>(record, "type", std::int8_t(kInactive));
 }
 
 }  // namespace mps

@@ -29,7 +29,8 @@ PeerRecords take_for_peers(ParticleSet& p, ExchangeKind kind, const ExchangeBoxe
 void add_records(ParticleSet& p, ExchangeKind kind, const std::vector<unsigned char>& records);
 // Removes the particles whose ids are listed (ascending), keeping the others' order.
 void remove_ids(ParticleSet& p, const std::vector<std::int64_t>& sorted_ids);
-// The id in a packed record.
+// The id and the type in a packed record.
 std::int64_t record_id(const unsigned char* record);
+std::int8_t record_type(const unsigned char* record);
 
 }  // namespace mps

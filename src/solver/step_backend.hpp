@@ -129,11 +129,11 @@ class StepBackend {
 
   // A decomposed run's halo without the whole state on the host (src/mpi): whether the
   // next sort_by_bucket() re-orders (the halo is rebuilt with it), the particle ids in
-  // the current order, the slots whose values go to the peers (`sent`) and those the
-  // peers' values go into (`received`), kept until set anew.
+  // the current order, the slots whose values go to the peers and those the peers'
+  // values go into (HaloSlots), kept until set anew.
   virtual bool rebuild_due() const = 0;
   virtual const std::vector<std::int64_t>& local_ids() = 0;
-  virtual void set_halo_slots(const std::vector<int>& sent, const std::vector<int>& received) = 0;
+  virtual void set_halo_slots(const HaloSlots& slots) = 0;
   // Whether the state lives in device memory, which a CUDA-aware MPI library can send
   // from and receive into (HaloMemory::kDevice).
   virtual bool state_on_device() const { return false; }
@@ -141,7 +141,8 @@ class StepBackend {
   virtual bool splits_stages() const { return false; }
   // The kSent parts that computed the sent slots alone, since construction.
   virtual long split_parts() const { return 0; }
-  // A refresh: pack_halo_values packs the sent slots' values (physics/halo_values.hpp)
+  // A refresh: pack_halo_values packs the sent slots' values (physics/halo_values.hpp:
+  // HaloSlots::sent_for(fields))
   // into buffers in `memory`, as the last stage leaves them once whole (after its kSent
   // part too); a backend may finish the pack while it computes on. packed_halo_values()
   // waits for it and returns the buffers ready for MPI: the peers' values go into

@@ -12,6 +12,7 @@
 
 #include "mps/case.hpp"
 #include "mps/solver.hpp"
+#include "physics/pair_terms.hpp"
 #include "physics/particle_view.hpp"
 #include "solver/step_backend.hpp"
 #include "support/particle_compare.hpp"
@@ -19,18 +20,23 @@
 namespace mps {
 namespace {
 
-// Hooks that split every stage: a third of the particles (by id) are sent, nothing is
-// received, and every pack is checked against the particles after the whole stage.
+// Hooks that split every stage: a third of the particles (by id) are sent (their motion
+// after a stage: the fluid ones), nothing is received, and every pack is checked against
+// the particles after the whole stage.
 class SplitStagesChecked final : public StepHooks {
  public:
   void at(Point point, Solver& s) override {
     if (point != kAfterSort || sorts_ == s.rebuild_count()) return;
     sorts_ = s.rebuild_count();
-    const std::vector<std::int64_t>& ids = s.backend().local_ids();
-    sent_.clear();
-    for (std::size_t i = 0; i < ids.size(); ++i)
-      if (ids[i] % 3 == 0) sent_.push_back(int(i));
-    s.backend().set_halo_slots(sent_, {});
+    s.pull_host();
+    const ParticleSet& p = s.local_particles();
+    slots_ = {};
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (p.id[i] % 3 != 0) continue;
+      slots_.sent.push_back(int(i));
+      if (is_fluid(p.type[i])) slots_.sent_fluid.push_back(int(i));
+    }
+    s.backend().set_halo_slots(slots_);
   }
   bool overlaps() const override { return true; }
   void send(Point point, Solver& s) override {
@@ -39,11 +45,12 @@ class SplitStagesChecked final : public StepHooks {
   void receive(Point point, Solver& s) override {
     const HaloFields f = fields(point);
     const HaloBuffers b = s.backend().packed_halo_values();
-    const std::vector<real> packed(b.sent, b.sent + sent_.size() * halo_width(f));
+    const std::vector<int>& sent = slots_.sent_for(f);
+    const std::vector<real> packed(b.sent, b.sent + sent.size() * halo_width(f));
     s.backend().unpack_halo_values(f, HaloMemory::kHost);
     s.pull_host();  // waits for the rest of the stage
     std::vector<real> whole;
-    pack_halo_slots(f, host_view(s.local_particles()), sent_, whole);
+    pack_halo_slots(f, host_view(s.local_particles()), sent, whole);
     mismatches += std::memcmp(packed.data(), whole.data(), packed.size() * sizeof(real)) != 0;
     ++packs;
   }
@@ -53,9 +60,9 @@ class SplitStagesChecked final : public StepHooks {
  private:
   static HaloFields fields(Point point) {
     return point == kAfterDensity || point == kAfterWallPressure ? HaloFields::kPressure
-                                                                 : HaloFields::kMotion;
+                                                                 : HaloFields::kFluidMotion;
   }
-  std::vector<int> sent_;
+  HaloSlots slots_;
   long sorts_ = -1;
 };
 

@@ -131,8 +131,11 @@ TEST(HaloExchange, RefreshFindsTheCopiesAfterTheSort) {
   }
   r.ex->at(StepHooks::kAfterPredict, *r.s);
   r.ex->at(StepHooks::kAfterDensity, *r.s);
+  // Within a step only the fluid moves: the walls' copies keep their motion from the
+  // step's begin, and every copy takes the pressures.
   for (std::size_t i = 0; i < p.size(); ++i) {
-    EXPECT_EQ(p.velocity[i].x, real(p.id[i])) << "id " << p.id[i];
+    const bool moved = owned.count(p.id[i]) || p.id[i] % 2 == 0;  // even ids: fluid
+    EXPECT_EQ(p.velocity[i].x, moved ? real(p.id[i]) : real(0)) << "id " << p.id[i];
     EXPECT_EQ(p.pressure[i], real(10 * p.id[i])) << "id " << p.id[i];
   }
 }

@@ -68,9 +68,7 @@ class KeptHaloBackend final : public StepBackend {
   void pull_host() override { b_->pull_host(); }
   void push_host(bool resized) override { b_->push_host(resized); }
   const std::vector<std::int64_t>& local_ids() override { return b_->local_ids(); }
-  void set_halo_slots(const std::vector<int>& s, const std::vector<int>& r) override {
-    b_->set_halo_slots(s, r);
-  }
+  void set_halo_slots(const HaloSlots& s) override { b_->set_halo_slots(s); }
   void pack_halo_values(HaloFields f, HaloMemory m) override { b_->pack_halo_values(f, m); }
   HaloBuffers packed_halo_values() override { return b_->packed_halo_values(); }
   void unpack_halo_values(HaloFields f, HaloMemory m) override { b_->unpack_halo_values(f, m); }
