@@ -265,10 +265,14 @@ StageArgs CudaBackend::args(StagePart part) {
 }
 
 // The flags must be those of the current order: set after the latest sort.
+bool CudaBackend::splits_now() const {
+  return splits_stages() && flags_sort_ == search_.sort_count() &&
+         sent_flags_d_.size() == host_.size();
+}
+
 bool CudaBackend::part_now(StagePart& part, bool splittable) {
   if (part == StagePart::kAll) return true;
-  if (splittable && splits_stages() && flags_sort_ == search_.sort_count() &&
-      sent_flags_d_.size() == host_.size()) {
+  if (splittable && splits_now()) {
     split_parts_ += part == StagePart::kSent;
     return true;
   }
@@ -289,6 +293,7 @@ void CudaBackend::finish_part(StagePart part, DeferredUpdate deferred, Update&& 
 
 void CudaBackend::upload_dt(double dt) {
   if (dt_on_device_) return;  // the step loop's last kernel wrote it
+  ++dt_uploads_;
   *h_dt_ = dt;  // the previous copy finished: max_fluid_speed() synchronised the stream
   dt_d_.upload(h_dt_, 1, stream_);
 }
@@ -412,6 +417,36 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
   ensure_list();  // builds synchronise, which a capture may not
   *h_dt_ = dt;    // the graph's first node copies it to the device
   graphs_[current_].launch(stages_key(current_), stream_, timer_, stages);
+}
+
+StageGraph::Key CudaBackend::segment_key() {
+  StageGraph::Key key = stages_key(current_);
+  key.halo = {sent_flags_d_.get(), sent_slots_d_.get(), sent_fluid_slots_d_.get(),
+              sent_values_d_.get(), sent_values_h_.get()};
+  key.halo_sizes = {long(sent_slots_d_.size()), long(sent_fluid_slots_d_.size()),
+                    long(splits_now())};
+  return key;
+}
+
+// Between the hooks' host waits the launches replay as graphs too. A halo rebuild changes
+// the sizes, so the segments are captured again (updated in place where the nodes are the
+// same) about once in every 17 steps of the dam break.
+void CudaBackend::run_segment(int segment, double dt, const std::function<void()>& queue) {
+  if (!use_graphs_) return queue();
+  ensure_list();  // builds synchronise, which a capture may not
+  auto& segments = segments_[current_];
+  while (int(segments.size()) <= segment) segments.push_back(std::make_unique<Segment>());
+  Segment& g = *segments[std::size_t(segment)];
+  const long parts = split_parts_, uploads = dt_uploads_;
+  const StageGraph::Key key = segment_key();
+  if (g.uploads_dt) *h_dt_ = dt;  // the graph's copy reads it; the stream is past the last
+  if (g.graph.launch(key, stream_, timer_, queue)) {
+    g.parts = split_parts_ - parts;
+    g.uploads_dt = dt_uploads_ != uploads;
+  } else {
+    split_parts_ += g.parts;
+    ++replayed_segments_;
+  }
 }
 
 std::string CudaBackend::host_steps_reason() const {
@@ -560,7 +595,13 @@ void CudaBackend::pack_halo_values(HaloFields fields, HaloMemory memory) {
   if (memory == HaloMemory::kHost && n > 0)
     MPS_CUDA_CHECK(cudaMemcpyAsync(sent_values_h_.get(), sent_values_d_.get(), n * sizeof(real),
                                    cudaMemcpyDeviceToHost, stream_));
-  MPS_CUDA_CHECK(cudaEventRecord(packed_, stream_));
+  // Captured into a segment's graph (run_segment), the event must be a node of it.
+  cudaStreamCaptureStatus capturing = cudaStreamCaptureStatusNone;
+  MPS_CUDA_CHECK(cudaStreamIsCapturing(stream_, &capturing));
+  MPS_CUDA_CHECK(cudaEventRecordWithFlags(packed_, stream_,
+                                          capturing == cudaStreamCaptureStatusActive
+                                              ? cudaEventRecordExternal
+                                              : cudaEventRecordDefault));
   packed_memory_ = memory;
 }
 

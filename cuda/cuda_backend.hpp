@@ -4,7 +4,9 @@
 // stage graphs and timers (stage_graph.hpp) and one launcher per stage (stages.hpp).
 #pragma once
 
+#include <memory>
 #include <stdexcept>
+#include <vector>
 
 #include <cuda_runtime.h>
 
@@ -46,6 +48,8 @@ class CudaBackend final : public StepBackend {
   long rebuild_count() const override { return search_.sort_count(); }
 
   void run_stages(const std::function<void()>& stages, double dt, bool replayable) override;
+  void run_segment(int segment, double dt, const std::function<void()>& queue) override;
+  long replayed_segments() const override { return replayed_segments_; }
   // Several steps in one graph launch (step_loop.hpp): with graphs on, no stage events,
   // and SolverOptions::steps_on_gpu.
   std::string host_steps_reason() const override;
@@ -103,8 +107,11 @@ class CudaBackend final : public StepBackend {
   void keep_only(int kept);
   void particles_resized(std::size_t n);
   void upload_dt(double dt);
-  // What the stages captured on `side` of the ping-pong depend on.
+  // What the stages captured on `side` of the ping-pong depend on; a segment's also on
+  // the halo's slots and buffers.
   StageGraph::Key stages_key(int side);
+  StageGraph::Key segment_key();
+  bool splits_now() const;
   StageArgs args();
   StageArgs args(StagePart part);
   // The part a stage computes now (`part`, or kAll in kSent and nothing in kRest where
@@ -176,8 +183,17 @@ class CudaBackend final : public StepBackend {
   StageTimer timer_;
   StageGraph graphs_[2];          // the stages, one per ping-pong side
   StageGraph rebuild_graphs_[2];  // the rebuild from each side into the other
-  OutputStaging output_;          // snapshots' copies on a side stream
-  StepLoop loop_;                 // several steps a launch
+  // A decomposed step's segments on each side (run_segment), with the split parts and
+  // the dt uploads each one's capture made (a replay makes them again).
+  struct Segment {
+    StageGraph graph;
+    long parts = 0;
+    bool uploads_dt = false;
+  };
+  std::vector<std::unique_ptr<Segment>> segments_[2];
+  long dt_uploads_ = 0, replayed_segments_ = 0;
+  OutputStaging output_;  // snapshots' copies on a side stream
+  StepLoop loop_;         // several steps a launch
 };
 
 }  // namespace mps::cuda

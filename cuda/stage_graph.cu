@@ -53,20 +53,33 @@ StageGraph::~StageGraph() {
   if (exec_) cudaGraphExecDestroy(exec_);
 }
 
-void StageGraph::launch(const Key& key, cudaStream_t stream, StageTimer& timer,
+bool StageGraph::launch(const Key& key, cudaStream_t stream, StageTimer& timer,
                         const std::function<void()>& record) {
-  if (exec_ == nullptr || !(key_ == key)) capture(key, stream, timer, record);
+  const bool captured = exec_ == nullptr || !(key_ == key);
+  if (captured) capture(key, stream, timer, record);
   nvtxRangePushA("stages (CUDA graph)");
   MPS_CUDA_CHECK(cudaGraphLaunch(exec_, stream));
   nvtxRangePop();
   for (int s = 0; s < kNumStages; ++s)
     if (timed_[s]) timer.pending_[s] = true;
+  return captured;
+}
+
+// A graph of the same nodes with other parameters (new sizes or pointers after a
+// rebuild) updates the instantiated one in place, which costs less than instantiating.
+void StageGraph::instantiate(cudaGraph_t captured) {
+  if (exec_) {
+    cudaGraphExecUpdateResultInfo info{};
+    if (cudaGraphExecUpdate(exec_, captured, &info) == cudaSuccess) return;
+    (void)cudaGetLastError();  // the update's refusal is not sticky
+    MPS_CUDA_CHECK(cudaGraphExecDestroy(exec_));
+    exec_ = nullptr;
+  }
+  MPS_CUDA_CHECK(cudaGraphInstantiate(&exec_, captured, 0));
 }
 
 void StageGraph::capture(const Key& key, cudaStream_t stream, StageTimer& timer,
                          const std::function<void()>& record) {
-  if (exec_) MPS_CUDA_CHECK(cudaGraphExecDestroy(exec_));
-  exec_ = nullptr;
   const std::array<bool, kNumStages> pending = timer.pending_;
   timer.pending_.fill(false);
   MPS_CUDA_CHECK(cudaStreamBeginCapture(stream, cudaStreamCaptureModeThreadLocal));
@@ -83,9 +96,11 @@ void StageGraph::capture(const Key& key, cudaStream_t stream, StageTimer& timer,
   }
   timer.capturing_ = false;
   MPS_CUDA_CHECK(cudaStreamEndCapture(stream, &captured));
-  const cudaError_t made = cudaGraphInstantiate(&exec_, captured, 0);
-  cudaGraphDestroy(captured);
-  MPS_CUDA_CHECK(made);
+  struct Destroy {
+    cudaGraph_t g;
+    ~Destroy() { cudaGraphDestroy(g); }
+  } destroy{captured};
+  instantiate(captured);
   key_ = key;
   timed_ = timer.pending_;
   timer.pending_ = pending;

@@ -61,10 +61,15 @@ class StageGraph {
     long layout = 0;                  // NeighbourSearch::layout(): the arrays' allocation
     const void* near_list = nullptr;  // the collision's short list, and its capacity
     int near_capacity = 0;
+    // A decomposed step's segment (CudaBackend::run_segment): the halo's buffers and
+    // sizes, and whether the stages split.
+    std::array<const void*, 5> halo{};
+    std::array<long, 3> halo_sizes{};
     bool operator==(const Key& o) const {  // nvcc compiles this header as C++17
       return pos == o.pos && list == o.list && n == o.n && block == o.block && batch == o.batch &&
              variant == o.variant && timed == o.timed && layout == o.layout &&
-             near_list == o.near_list && near_capacity == o.near_capacity;
+             near_list == o.near_list && near_capacity == o.near_capacity && halo == o.halo &&
+             halo_sizes == o.halo_sizes;
     }
   };
   StageGraph() = default;
@@ -72,13 +77,15 @@ class StageGraph {
   StageGraph(const StageGraph&) = delete;
   StageGraph& operator=(const StageGraph&) = delete;
 
-  // Replays the stages `record` launches, capturing them first when the key changed.
-  void launch(const Key& key, cudaStream_t stream, StageTimer& timer,
+  // Replays the stages `record` launches, capturing them first when the key changed
+  // (then true: `record` ran, its host code with it).
+  bool launch(const Key& key, cudaStream_t stream, StageTimer& timer,
               const std::function<void()>& record);
 
  private:
   void capture(const Key& key, cudaStream_t stream, StageTimer& timer,
                const std::function<void()>& record);
+  void instantiate(cudaGraph_t captured);
   cudaGraphExec_t exec_ = nullptr;
   Key key_;
   std::array<bool, kNumStages> timed_{};  // the stages whose events it records

@@ -62,19 +62,21 @@ if [ "${MPI:-0}" = 1 ]; then
     mpi+=(-x CUDA_MPS_PIPE_DIRECTORY -x CUDA_MPS_LOG_DIRECTORY)
   fi
   # MPI_HALOS: the halo paths to run (slots: each stage's sent slots first; after:
-  # slots-after-stages; state), old (MPI_OLD's slots path), mps, mpsafter and mpsold (slots,
-  # after and old under the MPS daemon). mpi_run RANKS HALO STEPS TAG: one run of dambreak.toml.
+  # slots-after-stages; state; nog: slots with --no-graphs), old (MPI_OLD's slots path),
+  # mps, mpsafter, mpsold and mpsnog (slots, after, old and nog under the MPS daemon). mpi_run RANKS HALO STEPS TAG: one run of dambreak.toml.
   mpi_run() {
     local r=$1 h=$2 steps=$3 tag=$4_$1_$2
-    local bin=$B/mpsflow halo=$h
+    local bin=$B/mpsflow halo=$h extra=
     [ $h = after ] && halo=slots-after-stages
+    [ $h = nog ] && { halo=slots extra=--no-graphs; }
+    [ $h = mpsnog ] && { halo=slots extra=--no-graphs; nvidia-cuda-mps-control -d; }
     [ $h = old ] && bin=$MPI_OLD/mpsflow halo=slots
     [ $h = mps ] && { halo=slots; nvidia-cuda-mps-control -d; }
     [ $h = mpsafter ] && { halo=slots-after-stages; nvidia-cuda-mps-control -d; }
     [ $h = mpsold ] && { bin=$MPI_OLD/mpsflow halo=slots; nvidia-cuda-mps-control -d; }
     local s0=$EPOCHREALTIME
     timeout 60 "${mpi[@]}" -np $r -x OMP_NUM_THREADS=1 "$bin" run cases/dambreak.toml \
-      --backend cuda --steps $steps --out /tmp/$tag --overwrite --quiet \
+      --backend cuda --steps $steps --out /tmp/$tag --overwrite --quiet $extra \
       $( [ $r -gt 1 ] && echo --set "parallel.halo=\"$halo\"" ) > "$OUT/$tag.txt" 2>&1
     local rc=$? e0=$EPOCHREALTIME
     cp /tmp/$tag/run.log "$OUT/$tag.log" 2>/dev/null

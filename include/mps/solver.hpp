@@ -78,6 +78,8 @@ struct StepHooks {
   // Whether the refreshes after the stages (kAfterPredict to kAfterCorrect) come in
   // halves around the rest of the stage: send() once the stage's sent slots are computed
   // (StagePart::kSent), receive() after the rest. Otherwise at() after the whole stage.
+  // send() only queues the backend's pack (pack_halo_values): a backend may record it
+  // with the stage's parts once and replay them without calling it again.
   virtual bool overlaps() const { return false; }
   virtual void send(Point /*point*/, Solver& /*solver*/) {}
   virtual void receive(Point point, Solver& solver) { at(point, solver); }
@@ -185,6 +187,10 @@ class Solver {
  private:
   template <class Fn>
   void timed(Stage s, Fn&& fn);
+  // timed(), and with hooks one segment of the step between the hooks' host waits
+  // (StepBackend::run_segment; without hooks the whole step replays).
+  template <class Fn>
+  void queued(Stage s, Fn&& fn);
   void hook(StepHooks::Point point);
   // A stage the peers read, `stage(StagePart)`, and its halo refresh at `point`.
   template <class Fn>
@@ -202,6 +208,7 @@ class Solver {
   double dt_ = 0;
   double last_speed_ = 0;
   StepHooks* hooks_ = nullptr;
+  int segment_ = 0;  // the next segment of the step's stages (queued)
 };
 
 // The solver for a backend; throws std::runtime_error where it is not available

@@ -59,6 +59,12 @@ void Solver::timed(Stage s, Fn&& fn) {
   backend_->stage_end(s);
 }
 
+template <class Fn>
+void Solver::queued(Stage s, Fn&& fn) {
+  if (hooks_ == nullptr) return timed(s, fn);
+  backend_->run_segment(segment_++, dt_, [&] { timed(s, fn); });
+}
+
 void Solver::hook(StepHooks::Point point) {
   if (hooks_) hooks_->at(point, *this);
 }
@@ -82,7 +88,9 @@ void Solver::step() {
 }
 
 std::string Solver::host_steps_reason() const {
-  if (hooks_ != nullptr) return "decomposed: the halo exchanges between stages";
+  if (hooks_ != nullptr)
+    return "decomposed: the halo exchanges between stages; the launches between two "
+           "exchanges replay as CUDA graphs unless --no-graphs";
   if (!params_.motions.empty()) return "moving solids: their poses come from the host";
   return backend_->host_steps_reason();
 }
@@ -130,11 +138,11 @@ void Solver::move_solids() {
 template <class Fn>
 void Solver::stage_then_halo(Stage s, StepHooks::Point point, Fn&& stage) {
   if (hooks_ == nullptr || !hooks_->overlaps()) {
-    timed(s, [&] { stage(StagePart::kAll); });
+    queued(s, [&] { stage(StagePart::kAll); });
     hook(point);
     return;
   }
-  timed(s, [&] {
+  queued(s, [&] {
     stage(StagePart::kSent);
     hooks_->send(point, *this);
     stage(StagePart::kRest);
@@ -144,6 +152,7 @@ void Solver::stage_then_halo(Stage s, StepHooks::Point point, Fn&& stage) {
 
 // Proc 2 to Proc 5, with the decomposition's exchanges between them.
 void Solver::run_stages() {
+  segment_ = 0;
   stage_then_halo(kViscosity, StepHooks::kAfterPredict,
                   [&](StagePart part) { backend_->viscosity_and_predict(dt_, part); });
   if (params_.collision)
@@ -157,15 +166,15 @@ void Solver::run_stages() {
     stage_then_halo(kWallPressure, StepHooks::kAfterWallPressure,
                     [&](StagePart part) { backend_->wall_pressure(part); });
   if (params_.gradient_form == GradientForm::kMinimum)
-    timed(kMinPressure, [&] { backend_->min_pressure(); });
+    queued(kMinPressure, [&] { backend_->min_pressure(); });
   // The corrector's refresh, due at the next step's begin, overlaps the gradient's rest
   // where nothing moves the particles before then (shifting, moving solids).
   const auto gradient = [&](StagePart part) { backend_->gradient_and_correct(dt_, part); };
   if (params_.shifting == Shifting::kNone && params_.motions.empty())
     stage_then_halo(kGradient, StepHooks::kAfterCorrect, gradient);
   else
-    timed(kGradient, [&] { gradient(StagePart::kAll); });
-  if (params_.shifting != Shifting::kNone) timed(kShift, [&] { backend_->shift(); });
+    queued(kGradient, [&] { gradient(StagePart::kAll); });
+  if (params_.shifting != Shifting::kNone) queued(kShift, [&] { backend_->shift(); });
 }
 
 void Solver::update_output_fields() {

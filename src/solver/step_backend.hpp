@@ -101,6 +101,15 @@ class StepBackend {
   virtual void run_stages(const std::function<void()>& stages, double /*dt*/, bool /*replayable*/) {
     stages();
   }
+  // With hooks (a decomposed step): the launches between two of the host's waits, number
+  // `segment` of the step (a stage's parts and the pack behind its sent part). They only
+  // queue work, so a backend may record them once and replay them (CUDA graphs) until
+  // its arrays, sizes or halo slots change; `dt` is the step's.
+  virtual void run_segment(int /*segment*/, double /*dt*/, const std::function<void()>& queue) {
+    queue();
+  }
+  // The segments replayed without their host code since construction.
+  virtual long replayed_segments() const { return 0; }
   // Why run_steps() cannot run the steps' sort, stages (`stages`, as run_stages takes
   // them, with no hooks) and Proc 6 without the host (no moving solids); "" where it can.
   virtual std::string host_steps_reason() const { return "the backend steps from the host"; }

@@ -76,35 +76,45 @@ TEST_F(CudaSplitStages, SentSlotsFirstMatchTheWholeStagesBitForBit) {
   };
   for (const Variant v : {Variant{"pflow", "density"}, Variant{"textbook", "density"},
                           Variant{"pflow", "extrapolated"}})
-    for (const char* engine : {"", "thread"}) {
-      SCOPED_TRACE(std::string(v.scheme) + ", walls " + v.wall_pressure + ", engine '" + engine +
-                   "'");
-      const Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
-                               {std::string("case.scheme=\"") + v.scheme + "\"",
-                                std::string("physics.wall_pressure=\"") + v.wall_pressure + "\""});
-      SolverOptions o;
-      o.engine = engine;
-      o.steps_on_gpu = false;  // as with hooks
-      auto whole = testing::gpu_solver(c, o);
-      auto split = testing::gpu_solver(c, o);
-      SplitStagesChecked hooks;
-      split->set_hooks(&hooks);
-      ASSERT_TRUE(split->backend().splits_stages());
-      for (long k = 0; k < kSteps; ++k) {
-        whole->step();
-        split->step();
+    for (const char* engine : {"", "thread"})
+      for (const bool graphs : {true, false}) {
+        SCOPED_TRACE(std::string(v.scheme) + ", walls " + v.wall_pressure + ", engine '" + engine +
+                     "'" + (graphs ? "" : ", no graphs"));
+        const Case c =
+            load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_2d.toml",
+                      {std::string("case.scheme=\"") + v.scheme + "\"",
+                       std::string("physics.wall_pressure=\"") + v.wall_pressure + "\""});
+        SolverOptions o;
+        o.engine = engine;
+        o.steps_on_gpu = false;  // as with hooks
+        auto whole = testing::gpu_solver(c, o);
+        o.cuda_graphs = graphs;  // the split stages' segments replayed as graphs, or not
+        auto split = testing::gpu_solver(c, o);
+        SplitStagesChecked hooks;
+        split->set_hooks(&hooks);
+        ASSERT_TRUE(split->backend().splits_stages());
+        for (long k = 0; k < kSteps; ++k) {
+          whole->step();
+          split->step();
+        }
+        testing::expect_same_run(*whole, *split);
+        // Every stage the peers read went in two parts: the viscosity, the collision, the
+        // density and the gradient, and the walls' pressures where extrapolated.
+        const long stages = 4 + (std::string(v.wall_pressure) == "extrapolated");
+        EXPECT_EQ(split->backend().split_parts(), kSteps * stages);
+        EXPECT_EQ(hooks.packs, kSteps * stages);
+        EXPECT_EQ(hooks.mismatches, 0);
+        // The segments are captured again only where the side or the slots changed.
+        const long replayed = split->backend().replayed_segments();
+        if (graphs)
+          EXPECT_GT(replayed, kSteps * stages / 2);
+        else
+          EXPECT_EQ(replayed, 0);
+        std::cout << "  " << v.scheme << ", walls " << v.wall_pressure << ", engine '" << engine
+                  << "'" << (graphs ? "" : ", no graphs") << ": " << kSteps << " steps, "
+                  << split->rebuild_count() << " rebuilds, " << hooks.packs << " packs checked, "
+                  << replayed << " segments replayed\n";
       }
-      testing::expect_same_run(*whole, *split);
-      // Every stage the peers read went in two parts: the viscosity, the collision, the
-      // density and the gradient, and the walls' pressures where extrapolated.
-      const long stages = 4 + (std::string(v.wall_pressure) == "extrapolated");
-      EXPECT_EQ(split->backend().split_parts(), kSteps * stages);
-      EXPECT_EQ(hooks.packs, kSteps * stages);
-      EXPECT_EQ(hooks.mismatches, 0);
-      std::cout << "  " << v.scheme << ", walls " << v.wall_pressure << ", engine '" << engine
-                << "': " << kSteps << " steps, " << split->rebuild_count() << " rebuilds, "
-                << hooks.packs << " packs checked\n";
-    }
 }
 
 }  // namespace

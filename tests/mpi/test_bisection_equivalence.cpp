@@ -131,12 +131,19 @@ void expect_equivalent(const char* scheme, Backend backend = Backend::kCpu,
   }
   const std::vector<long> work = ex->work_per_rank(*s);  // collective
   const long sorts = s->rebuild_count(), split = s->backend().split_parts();
+  const long replayed = s->backend().replayed_segments();
   if (world_rank() == 0)
-    std::printf("  after: %s; rank 0 sorted %ld times in %ld steps, split %ld stages\n",
-                ex->decomposition().describe(work).c_str(), sorts, kSteps, split);
-  // The GPU's default path sends each stage's sent slots before the rest computes.
+    std::printf(
+        "  after: %s; rank 0 sorted %ld times in %ld steps, split %ld stages, replayed %ld "
+        "segments\n",
+        ex->decomposition().describe(work).c_str(), sorts, kSteps, split, replayed);
+  // The GPU's default path sends each stage's sent slots before the rest computes, and
+  // replays the launches between the hooks as graphs where the halo was not rebuilt.
   if (backend == Backend::kCuda && path == HaloPath::kSlots) {
     EXPECT_GT(split, 0);
+  }
+  if (backend == Backend::kCuda && path != HaloPath::kState) {
+    EXPECT_GT(replayed, kSteps);
   }
 }
 
