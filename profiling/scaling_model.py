@@ -15,12 +15,17 @@ table of docs/scaling.md.
 RATE = 9.629544e6 / 7.557e-3  # particle-steps per second per GPU, rebuilds included
 
 # Bytes of one halo copy per step on the slots path (parallel.halo = "slots", the
-# default; docs/scaling.md): between rebuilds, position and velocity three times (step
-# begin, after the prediction, after the collision) and pressure, number density and
-# compression once, 21 single-precision reals = 84 B. At a rebuild the copy's whole
-# record travels too (kParticleRecordBytes, include/mps/particles.hpp: position,
-# velocity, pressure, number density, compression, type, body, id = 47 B).
-BYTES_REFRESH = 21 * 4
+# default; docs/scaling.md): between rebuilds, position and velocity three times (after
+# the prediction, the collision and the corrector) for the fluid copies alone (walls move
+# only between steps), 6 single-precision reals each, and pressure, number density and
+# compression once for every copy. At a rebuild the copy's whole record travels too
+# (kParticleRecordBytes, include/mps/particles.hpp: position, velocity, pressure, number
+# density, compression, type, body, id = 47 B).
+# The fluid's share of the copies, from the busiest rank's bytes a step before and after
+# the fluid-only refreshes (RESULTS.md, nineteenth session, H200, 2 ranks, 300 steps with
+# 3 rebuilds): 684.1 kB = C (84 + 47 * 3 / 300), 537.6 kB = C (12 + 72 f + 47 * 3 / 300).
+FLUID_SHARE = ((537.6 / 684.1) * (84 + 47 * 3 / 300) - 12 - 47 * 3 / 300) / 72
+BYTES_REFRESH = 3 * 6 * 4 * FLUID_SHARE + 3 * 4
 RECORD = 12 + 12 + 4 + 4 + 4 + 1 + 2 + 8
 # The halo rebuilt every step (the CPU path's sort every step), and rebuilt with the
 # lists (one rebuild every 7.30 steps in the full run, RESULTS.md seventeenth session).
@@ -51,7 +56,8 @@ def halo_at(total, ranks):
 
 
 def main():
-    print(f"R = {RATE:.3g} particle-steps/s per GPU; {BYTES_FULL} B per halo copy per step "
+    print(f"R = {RATE:.3g} particle-steps/s per GPU; fluid share of the halo {FLUID_SHARE:.3f}; "
+          f"{BYTES_FULL:.1f} B per halo copy per step "
           f"rebuilt every step, {BYTES_KEPT:.1f} B with the halo kept between rebuilds")
     print("| GPUs | particles | per GPU | compute | halo copies (busiest) | halo rebuilt "
           "every step | halo kept between rebuilds | step | step, halo kept | step, halo hidden | "
