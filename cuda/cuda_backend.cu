@@ -421,9 +421,9 @@ void CudaBackend::run_stages(const std::function<void()>& stages, double dt, boo
 
 StageGraph::Key CudaBackend::segment_key() {
   StageGraph::Key key = stages_key(current_);
-  key.halo = {sent_flags_d_.get(), sent_slots_d_.get(), sent_fluid_slots_d_.get(),
+  key.halo = {sent_flags_d_.get(), slots_d_.sent.get(), slots_d_.sent_fluid.get(),
               sent_values_d_.get(), sent_values_h_.get()};
-  key.halo_sizes = {long(sent_slots_d_.size()), long(sent_fluid_slots_d_.size()),
+  key.halo_sizes = {long(slots_d_.sent.size()), long(slots_d_.sent_fluid.size()),
                     long(splits_now())};
   return key;
 }
@@ -561,33 +561,30 @@ void CudaBackend::set_halo_slots(const HaloSlots& s) {
     d.resize(slots.size());
     d.upload(slots.data(), slots.size(), stream_);
   };
-  put(sent_slots_d_, s.sent);
-  put(received_slots_d_, s.received);
-  put(sent_fluid_slots_d_, s.sent_fluid);
-  put(received_fluid_slots_d_, s.received_fluid);
-  const std::vector<int>& sent = s.sent;
-  const std::vector<int>& received = s.received;
+  put(slots_d_.sent, s.sent);
+  put(slots_d_.received, s.received);
+  put(slots_d_.sent_fluid, s.sent_fluid);
+  put(slots_d_.received_fluid, s.received_fluid);
   sent_flags_d_.resize(host_.size());
   if (host_.size() > 0)
     MPS_CUDA_CHECK(cudaMemsetAsync(sent_flags_d_.get(), 0, host_.size(), stream_));
   unsigned char* flags = sent_flags_d_.get();
-  const int* slots = sent_slots_d_.get();
-  launch_per_particle(int(sent.size()), stream_, "sent flags",
+  const int* slots = slots_d_.sent.get();
+  launch_per_particle(int(s.sent.size()), stream_, "sent flags",
                       [=] __device__(int k) { flags[slots[k]] = 1; });
   flags_sort_ = search_.sort_count();
   const std::size_t widest = std::size_t(halo_width(HaloFields::kMotion));
-  sent_values_d_.resize(widest * sent.size());
-  received_values_d_.resize(widest * received.size());
-  sent_values_h_.reserve(widest * sent.size());
-  received_values_h_.reserve(widest * received.size());
+  sent_values_d_.resize(widest * s.sent.size());
+  received_values_d_.resize(widest * s.received.size());
+  sent_values_h_.reserve(widest * s.sent.size());
+  received_values_h_.reserve(widest * s.received.size());
 }
 
 // The pack and its copy to pinned memory (at the link's speed: a refresh is a few
 // percent of the particles) are queued; the event after them is what MPI waits for,
 // while whatever is queued behind them (a split stage's rest) runs on.
 void CudaBackend::pack_halo_values(HaloFields fields, HaloMemory memory) {
-  const DeviceBuffer<int>& slots =
-      fields == HaloFields::kFluidMotion ? sent_fluid_slots_d_ : sent_slots_d_;
+  const DeviceBuffer<int>& slots = slots_d_.sent_for(fields);
   const int count = int(slots.size());
   const std::size_t n = std::size_t(count) * halo_width(fields);
   launch_pack_halo(device_view(), fields, {deferred_, k_.gravity, dt_d_.get()}, slots.get(), count,
@@ -615,8 +612,7 @@ HaloBuffers CudaBackend::packed_halo_values() {
 // The upload from pinned memory is asynchronous: the stream reaches the next pack's
 // event, which MPI waits for before it writes the buffer again, only after it.
 void CudaBackend::unpack_halo_values(HaloFields fields, HaloMemory memory) {
-  const DeviceBuffer<int>& slots =
-      fields == HaloFields::kFluidMotion ? received_fluid_slots_d_ : received_slots_d_;
+  const DeviceBuffer<int>& slots = slots_d_.received_for(fields);
   const int count = int(slots.size());
   const std::size_t n = std::size_t(count) * halo_width(fields);
   if (memory == HaloMemory::kHost && n > 0)

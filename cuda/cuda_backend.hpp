@@ -155,7 +155,7 @@ class CudaBackend final : public StepBackend {
   // A decomposed run's halo: ids in the device order, the slots, the packed values on
   // the device and their pinned host copies (HaloMemory::kHost).
   std::vector<std::int64_t> ids_;
-  DeviceBuffer<int> sent_slots_d_, received_slots_d_, sent_fluid_slots_d_, received_fluid_slots_d_;
+  HaloLists<DeviceBuffer<int>> slots_d_;
   DeviceBuffer<real> sent_values_d_, received_values_d_;
   PinnedBuffer<real> sent_values_h_, received_values_h_;
   // The split stages (StagePart): 1 for each sent slot of the order after sort number

@@ -334,10 +334,10 @@ void HaloExchange::resolve_slots(Solver& solver) {
       offset.push_back(int(slots.size()));
     }
   };
-  flatten(sent_ids_, slots_.sent, sent_offset_);
-  flatten(halo_ids_, slots_.received, halo_offset_);
-  flatten(sent_fluid_ids_, slots_.sent_fluid, sent_fluid_offset_);
-  flatten(halo_fluid_ids_, slots_.received_fluid, halo_fluid_offset_);
+  flatten(sent_ids_, slots_.sent, offsets_.sent);
+  flatten(halo_ids_, slots_.received, offsets_.received);
+  flatten(sent_fluid_ids_, slots_.sent_fluid, offsets_.sent_fluid);
+  flatten(halo_fluid_ids_, slots_.received_fluid, offsets_.received_fluid);
   if (path_ != HaloPath::kState) backend.set_halo_slots(slots_);
   stale_ = false;
   slots_sorts_ = solver.rebuild_count();
@@ -393,9 +393,8 @@ std::string HaloExchange::describe_messages(Solver& solver) const {
 // `sent` to the peers, the peers' into `received`: the fields' reals a slot, peer k's from
 // its slot offset in the fields' slots.
 void HaloExchange::swap_values(HaloFields fields, const real* sent, real* received) {
-  const bool fluid = fields == HaloFields::kFluidMotion;
-  const std::vector<int>& out = fluid ? sent_fluid_offset_ : sent_offset_;
-  const std::vector<int>& in = fluid ? halo_fluid_offset_ : halo_offset_;
+  const std::vector<int>& out = offsets_.sent_for(fields);
+  const std::vector<int>& in = offsets_.received_for(fields);
   const int width = halo_width(fields);
   const std::size_t n = peers_.size();
   std::vector<MPI_Request> req(2 * n);

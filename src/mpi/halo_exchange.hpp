@@ -124,10 +124,9 @@ class HaloExchange : public StepHooks {
   std::vector<int> slot_;              // by id: local index after the latest sort
   // The copies' ids by peer, in the messages' order: every one, and the fluid ones.
   PerPeer<std::int64_t> sent_ids_, halo_ids_, sent_fluid_ids_, halo_fluid_ids_;
-  // Local slots after the latest sort, all peers' in one list (peer k's from offset[k] of
-  // the list's offsets: all, fluid).
-  HaloSlots slots_;
-  std::vector<int> sent_offset_, halo_offset_, sent_fluid_offset_, halo_fluid_offset_;
+  // Local slots after the latest sort, all peers' in one list each; peer k's start at
+  // offset k of the list's offsets.
+  HaloSlots slots_, offsets_;
   std::vector<real> sent_values_, halo_values_;
   HaloPath path_;
   bool built_ = false;  // a halo is in place

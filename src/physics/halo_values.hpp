@@ -24,18 +24,21 @@ MPS_HD constexpr int halo_width(HaloFields f) {
   return f == HaloFields::kPressure ? 3 : 6;
 }
 
-// The slots of a decomposed run's halo, in its messages' order: the local particles that
-// went out as copies to the peers (sent) and the copies here (received), every one and
-// the fluid ones among them (HaloFields::kFluidMotion).
-struct HaloSlots {
-  std::vector<int> sent, received, sent_fluid, received_fluid;
-  const std::vector<int>& sent_for(HaloFields f) const {
+// One list each for a decomposed run's halo, in its messages' order: of the local
+// particles that went out as copies to the peers (sent) and of the copies here
+// (received), every one and the fluid ones among them (HaloFields::kFluidMotion).
+template <class List>
+struct HaloLists {
+  List sent, received, sent_fluid, received_fluid;
+  const List& sent_for(HaloFields f) const {
     return f == HaloFields::kFluidMotion ? sent_fluid : sent;
   }
-  const std::vector<int>& received_for(HaloFields f) const {
+  const List& received_for(HaloFields f) const {
     return f == HaloFields::kFluidMotion ? received_fluid : received;
   }
 };
+// The halo's slots: local indices after the latest sort.
+using HaloSlots = HaloLists<std::vector<int>>;
 
 // Where a refresh's packed values are when MPI sends and receives them: host memory
 // (pinned where the state is on a GPU), or the GPU's own for a CUDA-aware MPI library.
