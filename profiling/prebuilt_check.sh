@@ -22,7 +22,9 @@
 #          VONLY, VNAME (the validation runs' seconds, overrides, checks, folder), ENGINES,
 #          OLD (a folder holding an earlier build's mpsflow, timed beside this one),
 #          MPI_OLD (the same for the MPI runs: an earlier MPI build's slots path),
-#          MPI_LONG_RANKS, MPI_LONG_STEPS, MPI_LONG_HALOS (longer MPI runs: ranks, steps, paths),
+#          TTS_OTHERS, TTS_CASES, TTS_REPEATS (more builds' mpsflow folders timed beside B,
+#          the cases and repeats of time_to_solution.sh), NCU_BUILDS (folders whose passes
+#          and list build Nsight Compute profiles), MPI_LONG_RANKS, MPI_LONG_STEPS, MPI_LONG_HALOS (longer MPI runs: ranks, steps, paths),
 #          MPI_MPS (1: the MPI runs on the slots path under the CUDA MPS daemon too),
 #          BIG_SPACING, BIG_ENGINE, BIG_STEPS, BIG_T, BIG_OPTS (obstacle3d at these spacings:
 #          the largest runs; BIG_OPTS: more mpsflow options, e.g. --one-copy), MPI, SCALING, RUN_CASES: case names to run to their end, SKIP: parts to leave
@@ -109,8 +111,9 @@ if ! skip tests; then
 fi
 if ! skip tts; then
 mkdir -p "$OUT/tts"
-ENGINES="${ENGINES:-list-lanes4-fusedmin-collision-interleaved list-lanes4-fusedmin-collision list}" CASES=output LOGS="$OUT/tts" BUILDS="$B" \
-  timeout "${TTS_T:-45}" profiling/time_to_solution.sh 1 > "$OUT/tts.txt" 2>&1
+ENGINES="${ENGINES:-list-lanes4-fusedmin-collision-interleaved list-lanes4-fusedmin-collision list}" \
+  CASES="${TTS_CASES:-output}" LOGS="$OUT/tts" BUILDS="$B ${TTS_OTHERS:-}" \
+  timeout "${TTS_T:-45}" profiling/time_to_solution.sh "${TTS_REPEATS:-1}" > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
 fi
 if [ -n "${OLD:-}" ]; then  # OLD: a folder with an earlier mpsflow, timed beside this one
@@ -144,6 +147,20 @@ for engine in ${PROFILE_ENGINES:-list-lanes4-fusedmin-collision-interleaved list
 done
 cat "$OUT/profile_stages.txt"; el profile
 fi
+for b in ${NCU_BUILDS:-}; do  # the step's neighbour passes and the list build in Nsight Compute
+  for k in ${NCU_KERNELS:-list_lanes_kernel build_list_by_threads}; do
+    skipn=40; [ $k = build_list_by_threads ] && skipn=1
+    timeout 120 ncu --clock-control none --kernel-name-base demangled --kernel-name regex:"$k" \
+      --launch-skip $skipn --launch-count 5 --section SpeedOfLight --section LaunchStats \
+      --section Occupancy --section WarpStateStats --section SchedulerStats \
+      --section MemoryWorkloadAnalysis "$b/mpsflow" run cases/dambreak.toml --backend cuda \
+      --steps 12 --host-steps --out /tmp/ncu --overwrite --quiet > "$OUT/ncu_$(basename "$b")_$k.txt" 2>&1
+    echo "ncu $b $k rc=$?"
+    grep -E "^  [a-zA-Z_:]|Duration|Registers Per|Achieved Occupancy|Issue Slots Busy|No Eligible|Warp Cycles Per Issued|L1/TEX Hit|Memory Throughput" \
+      "$OUT/ncu_$(basename "$b")_$k.txt" | head -70
+  done
+done
+[ -n "${NCU_BUILDS:-}" ] && el ncu
 if ! skip bench; then
 # the paper's protocol for every engine, each density pass with its share of the search
 # at the full runs' rebuild rates (the time-to-solution logs above)

@@ -70,7 +70,7 @@ void viscosity_rows(const ParticleView& p, const StageConstants& k, const Bucket
     for (int j = 0; j < m; ++j) {
       const real dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
       const real r2 = dx * dx + dy * dy + dz * dz;
-      const real lw = W::laplacian(root(r2), re);
+      const real lw = W::laplacian(distance_of(r2), re);
       const real f = pair_within(r2, re) && counts[j] != 0 ? lw : real(0);
       ax += f * (u[j] - ui);
       ay += f * (v[j] - vi);

@@ -83,8 +83,8 @@ struct ContinuityDensityTerm {
     if (pair_within(rm2, k.re_gradient))
       acc.divergence += dot(du, dm) * gradient_weight<W>(rm2, k.re_gradient);
     if (o.fluid && pair_within(r2, k.re_laplacian))
-      acc.diffusion +=
-          (o.e - s.e - dot(k.hydrostatic_compression, d)) * W::laplacian(root(r2), k.re_laplacian);
+      acc.diffusion += (o.e - s.e - dot(k.hydrostatic_compression, d)) *
+                       W::laplacian(distance_of(r2), k.re_laplacian);
   }
   MPS_HD void finish(int i, const Self& s, Acc acc) const {
     p.number_density[i] = acc.density;

@@ -27,6 +27,22 @@ MPS_HD real root(real x) {
 #endif
 }
 
+// A pair's distance and its inverse from the squared distance, by one reciprocal square
+// root: on the GPU one MUFU instruction (within 2 ulp), in place of the IEEE square root
+// and division each weight took (about 20 instructions and two branches a pair, most of a
+// pass's arithmetic); on the CPU the correctly rounded 1 / sqrt.
+struct Distance {
+  real r, inv_r;
+};
+MPS_HD Distance distance_of(real r2) {
+#if defined(__CUDA_ARCH__)
+  const real inv_r = rsqrt(r2);
+#else
+  const real inv_r = real(1) / std::sqrt(r2);
+#endif
+  return {r2 * inv_r, inv_r};
+}
+
 // Accumulators combine when an engine splits one particle's sum over several lanes.
 struct MinAcc {
   real value = real(3.0e38);
@@ -77,40 +93,64 @@ MPS_HD void combine(CorrectedGradientAcc& a, CorrectedGradientAcc b) {
 }
 
 // ---- weights -------------------------------------------------------------------------
-// The seed paper's density weight. Its extracted text prints re/r - r/re - 2, which is
-// negative inside the support; re/r + r/re - 2 vanishes at re and is the weakly
-// compressible MPS kernel of Shakibaeinia & Jin, so we take that as the paper's.
-struct PFlowWeights {
-  // re/r + r/re - 2 and re/r - r/re, over one common denominator: one division per
-  // pair instead of two (the division dominates the pair's cost on CPU and GPU).
+// The forms every weight W has besides its (r, 1/r) one: of a distance r (lattice sums,
+// wall forces, tests) and of a pair's Distance (the pair loops).
+template <class W>
+struct WeightForms {
   template <class T>
   MPS_HD static T density(T r, T re) {
-    return (re * re + r * r) / (re * r) - T(2);
+    return W::density(r, T(1) / r, re);
   }
   template <class T>
   MPS_HD static T gradient(T r, T re) {
-    return (re * re - r * r) / (re * r);
+    return W::gradient(r, T(1) / r, re);
   }
   template <class T>
   MPS_HD static T laplacian(T r, T re) {
-    return density(r, re);
+    return W::laplacian(r, T(1) / r, re);
   }
+  MPS_HD static real density(Distance d, real re) { return W::density(d.r, d.inv_r, re); }
+  MPS_HD static real gradient(Distance d, real re) { return W::gradient(d.r, d.inv_r, re); }
+  MPS_HD static real laplacian(Distance d, real re) { return W::laplacian(d.r, d.inv_r, re); }
+};
+struct PFlowWeights : WeightForms<PFlowWeights> {
+  // re/r + r/re - 2 = (re - r)^2 / (re r): without the sum's cancellation near re.
+  template <class T>
+  MPS_HD static T density(T r, T inv_r, T re) {
+    const T e = re - r;
+    return e * e * inv_r * (T(1) / re);
+  }
+  // re/r - r/re = (re - r)(re + r) / (re r).
+  template <class T>
+  MPS_HD static T gradient(T r, T inv_r, T re) {
+    return (re - r) * (re + r) * inv_r * (T(1) / re);
+  }
+  template <class T>
+  MPS_HD static T laplacian(T r, T inv_r, T re) {
+    return density(r, inv_r, re);
+  }
+  using WeightForms<PFlowWeights>::density;
+  using WeightForms<PFlowWeights>::gradient;
+  using WeightForms<PFlowWeights>::laplacian;
 };
 
 // Koshizuka's textbook weight, one kernel for every operator.
-struct TextbookWeights {
+struct TextbookWeights : WeightForms<TextbookWeights> {
   template <class T>
-  MPS_HD static T density(T r, T re) {
-    return re / r - T(1);
+  MPS_HD static T density(T, T inv_r, T re) {
+    return re * inv_r - T(1);
   }
   template <class T>
-  MPS_HD static T gradient(T r, T re) {
-    return density(r, re);
+  MPS_HD static T gradient(T r, T inv_r, T re) {
+    return density(r, inv_r, re);
   }
   template <class T>
-  MPS_HD static T laplacian(T r, T re) {
-    return density(r, re);
+  MPS_HD static T laplacian(T r, T inv_r, T re) {
+    return density(r, inv_r, re);
   }
+  using WeightForms<TextbookWeights>::density;
+  using WeightForms<TextbookWeights>::gradient;
+  using WeightForms<TextbookWeights>::laplacian;
 };
 
 // A particle's position and type: on the GPU from the packed record (one 16-byte load),
@@ -176,12 +216,13 @@ MPS_HD bool pair_within(real r2, real re) {
 // w(r) / r^2, the gradient's factor of the offset d.
 template <class W>
 MPS_HD real gradient_weight(real r2, real re) {
-  return W::gradient(root(r2), re) / r2;
+  const Distance d = distance_of(r2);
+  return W::gradient(d, re) * (d.inv_r * d.inv_r);
 }
 // The sum form's factor of d: (P_i + P_j) w(r) / r^2.
 template <class W>
 MPS_HD real sum_gradient_factor(real p_i, real p_j, real r2, real re) {
-  return (p_i + p_j) * W::gradient(root(r2), re) / r2;
+  return (p_i + p_j) * gradient_weight<W>(r2, re);
 }
 // Collision: the velocity change's factor of d for an approach speed times r.
 MPS_HD real collision_factor(real approach, real r2, const StageConstants& k) {
@@ -195,7 +236,7 @@ MPS_HD real collision_factor(real approach, real r2, const StageConstants& k) {
 template <class W>
 MPS_HD real density_pair(real r2, bool neighbour_active, real re) {
   const bool inside = r2 > real(0) && r2 < re * re && neighbour_active;
-  return inside ? W::density(root(r2), re) : real(0);
+  return inside ? W::density(distance_of(r2), re) : real(0);
 }
 
 template <class W>
@@ -276,7 +317,7 @@ struct ViscosityTerm : VelocityTermBase {
   MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
     real r2 = norm2(o.r - s.r);
     if (!pair_within(r2, k.re_laplacian) || !is_momentum_neighbour(o.type)) return;
-    acc += W::laplacian(root(r2), k.re_laplacian) * (o.u - s.u);
+    acc += W::laplacian(distance_of(r2), k.re_laplacian) * (o.u - s.u);
   }
   MPS_HD void finish(int i, const Self&, Acc acc) const {
     p.accel[i] = (k.nu * real(2 * k.dim) / (k.lambda0 * k.n0_laplacian)) * acc;
@@ -501,7 +542,7 @@ struct ParticleShiftTerm {
     const real r2 = norm2(d);
     if (!is_active(o.type)) return;
     if (pair_within(r2, k.re_gradient)) acc.gradient += gradient_weight<W>(r2, k.re_gradient) * d;
-    if (pair_within(r2, k.re_density)) acc.normal += W::density(root(r2), k.re_density) * d;
+    if (pair_within(r2, k.re_density)) acc.normal += W::density(distance_of(r2), k.re_density) * d;
   }
   MPS_HD void finish(int i, const Self& s, Acc acc) const {
     Vec3 shift = fickian_shift(acc.gradient, k);

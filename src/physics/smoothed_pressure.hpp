@@ -18,7 +18,7 @@ struct SmoothedPressureTerm : PressureTermBase {
     const real r2 = norm2(o.r - s.r);
     if (r2 == real(0) || r2 >= k.re_density * k.re_density || !is_pressure_neighbour(o.type, k))
       return;
-    const real w = W::density(root(r2), k.re_density);
+    const real w = W::density(distance_of(r2), k.re_density);
     acc.weight += w;
     acc.weighted += w * o.pressure;
   }

@@ -47,7 +47,7 @@ struct WallPressureTerm : PressureTermBase {
     const Vec3 d = s.r - o.r;  // from the fluid particle to the wall
     const real r2 = norm2(d);
     if (r2 == real(0) || r2 >= k.re_gradient * k.re_gradient || !o.fluid) return;
-    const real w = W::density(root(r2), k.re_gradient);
+    const real w = W::density(distance_of(r2), k.re_gradient);
     acc.weight += w;
     acc.weighted += w * (o.pressure + k.rho * dot(s.load, d));
   }
