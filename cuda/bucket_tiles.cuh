@@ -134,7 +134,7 @@ __device__ __forceinline__ void sweep_tile(const TileLayout& t, const DeviceBuck
   for (int i0 = t.own_begin; i0 < t.own_end; i0 += blockDim.x) {  // uniform over the block
     const int i = i0 + int(threadIdx.x);
     const bool mine = i < t.own_end && start(i);
-    const int x = mine ? g.bucket_of_particle[i] % g.nx : 0;
+    const int x = mine ? g.bucket_of_particle(i) % g.nx : 0;
     for (int c0 = 0; c0 < total; c0 += capacity) {
       const int len = min(capacity, total - c0);
       if (!once) {

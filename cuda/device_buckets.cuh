@@ -6,6 +6,7 @@
 
 #include <cstddef>
 
+#include "neighbour/bucket_grid.hpp"
 #include "solver/engine_table.hpp"
 
 namespace mps::cuda {
@@ -62,11 +63,21 @@ struct ParticleSubset {
 struct DeviceBuckets {
   const int* first = nullptr;
   const int* count = nullptr;
-  const int* bucket_of_particle = nullptr;  // sorted keys: each particle's bucket
+  const int* sort_key = nullptr;  // each sorted particle's key (sort_key_of)
   int num_particles = 0;
   int num_buckets = 0;
   int stencil = 27;
   int nx = 1, ny = 1, nz = 1;  // the grid, x fastest
+  // Where the particles are still at the sort's positions (a list build right after it):
+  // each key's first particle (BucketSorter::slice_first) and the grid's placement, so
+  // that a build walks only the slices of a row a particle's sphere reaches; nullptr
+  // elsewhere (for_each_candidate_near then walks whole rows).
+  const int* slice_first = nullptr;
+  Vec3 origin;
+  real inv_side = 1;
+  MPS_HD int bucket_of_particle(int i) const {
+    return int(unsigned(sort_key[i]) / unsigned(kSlicesPerBucket));
+  }
   DeviceTiles tiles;
   DeviceList list;
   // The collision's own list (EngineEntry::collision_list); count is nullptr where there

@@ -171,7 +171,7 @@ template <class Term>
 __global__ void thread_kernel(Term term, DeviceBuckets g) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i >= g.num_particles) return;
-  const int b = g.bucket_of_particle[i];
+  const int b = g.bucket_of_particle(i);
   // The sentinel bucket: inactive.
   if (b >= g.num_buckets || !g.subset.includes(i) || !term.applies(i)) return;
   particle_pass(term, i, [&](const auto& t, auto& acc, const auto& self) {

@@ -174,10 +174,11 @@ __device__ __forceinline__ void record_most(int most, int* stats) {
 }
 
 // One thread per particle over the rows of its 27 buckets (bucket_rows.cuh), the
-// thread engine's walk: consecutive threads share a bucket and so load the same
-// candidates (broadcasts from L1). Inactive particles (the sentinel bucket) list nothing.
-// Particle i's walk, add(self, j, o, found) per candidate; writes and returns its count
-// (0 past the end, for inactive particles and for those no stage sums for). Both thread
+// thread engine's walk, of each row only the slices within the list's radius where the
+// build follows its sort (for_each_candidate_near): consecutive threads share a bucket
+// and so load the same candidates (broadcasts from L1). Inactive particles (the sentinel bucket)
+// list nothing. Particle i's walk, add(self, j, o, found) per candidate; writes and returns its
+// count (0 past the end, for inactive particles and for those no stage sums for). Both thread
 // builders walk through it.
 template <class Entry, class Add>
 __device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBuckets& g,
@@ -185,10 +186,10 @@ __device__ __forceinline__ int walk_particle(const Vec4* pos4, const DeviceBucke
                                              Add add) {
   int found = 0;
   if (i >= g.num_particles) return found;
-  const int b = g.bucket_of_particle[i];
+  const int b = g.bucket_of_particle(i);
   const Vec4 self = pos4[i];
   if (b < g.num_buckets && append.lists(self))
-    for_each_candidate(g, b, [&](int j) { add(self, j, pos4[j], found); });
+    for_each_candidate_near(g, b, self, [&](int j) { add(self, j, pos4[j], found); });
   count[i] = min(found, append.capacity);
   return found;
 }
@@ -265,7 +266,7 @@ __global__ void build_list_by_rows_kernel(const Vec4* pos4, DeviceBuckets g,
   const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
   const int i = t / kLanes, lane = t % kLanes;
   const bool exists = i < g.num_particles;
-  const int b = exists ? g.bucket_of_particle[i] : g.num_buckets;
+  const int b = exists ? g.bucket_of_particle(i) : g.num_buckets;
   const Vec4 self = exists ? pos4[i] : Vec4{};
   const bool listed = b < g.num_buckets && append.lists(self);
   const int rows = g.stencil / 3;
@@ -484,7 +485,10 @@ void NeighbourList::launch_as(const ParticleView& p, const DeviceBuckets& g, rea
                                  near ? near_.at<Entry>() : nullptr,
                                  near_.capacity,
                                  near_radius_ * near_radius_};
-  launch_builder(builder_for(builder, g.num_particles), p.pos4, g, append, list_.count.get(),
+  // The slices' window reaches a side (and a margin): a longer radius walks whole rows.
+  DeviceBuckets rows = g;
+  if (radius * g.inv_side > real(1.0001)) rows.slice_first = nullptr;
+  launch_builder(builder_for(builder, g.num_particles), p.pos4, rows, append, list_.count.get(),
                  near ? near_.count.get() : nullptr, stats_.get(), stream);
 }
 

@@ -57,7 +57,7 @@ void NeighbourSearch::gather(DeviceParticles& from, DeviceParticles& to, int n,
 
 void NeighbourSearch::launch_list(DeviceParticles& to, int n, const EngineConfig& cfg,
                                   cudaStream_t stream) {
-  list_.launch(sorted_view(to, n), buckets(n), list_radius(), cfg.list_builder, stream);
+  list_.launch(sorted_view(to, n), buckets_at_sort(n), list_radius(), cfg.list_builder, stream);
 }
 
 void NeighbourSearch::record_rebuild(const EngineConfig& cfg) {
@@ -76,8 +76,8 @@ void NeighbourSearch::finish_rebuild(DeviceParticles& to, int n, const EngineCon
 
 void NeighbourSearch::build_list(DeviceParticles& to, int n, const EngineConfig& cfg,
                                  cudaStream_t stream) {
-  list_.build(sorted_view(to, n), buckets(n), list_radius(), cfg.list_compact, cfg.list_builder,
-              stream);
+  list_.build(sorted_view(to, n), buckets_at_sort(n), list_radius(), cfg.list_compact,
+              cfg.list_builder, stream);
 }
 
 StageGraph::Key NeighbourSearch::rebuild_key(const DeviceParticles& from, int n,
@@ -152,7 +152,7 @@ DeviceBuckets NeighbourSearch::buckets(int n) const {
   DeviceBuckets g;
   g.first = sorter_->first();
   g.count = sorter_->count();
-  g.bucket_of_particle = sorter_->sorted_keys();
+  g.sort_key = sorter_->sorted_keys();
   g.num_particles = n;
   g.num_buckets = grid_.num_buckets();
   g.stencil = grid_.stencil();
@@ -162,6 +162,15 @@ DeviceBuckets NeighbourSearch::buckets(int n) const {
   g.tiles = tiles_.view();
   g.list = list_.view();
   g.collision_list = list_.near_view();
+  return g;
+}
+
+DeviceBuckets NeighbourSearch::buckets_at_sort(int n) const {
+  DeviceBuckets g = buckets(n);
+  const GridGeometry& geometry = grid_.geometry();
+  g.slice_first = sorter_->slice_first();
+  g.origin = {geometry.origin_x, geometry.origin_y, geometry.origin_z};
+  g.inv_side = geometry.inv_side;
   return g;
 }
 

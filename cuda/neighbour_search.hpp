@@ -72,6 +72,10 @@ class NeighbourSearch {
   void set_list_lanes(int lanes);
 
   DeviceBuckets buckets(int n) const;
+  // The same for a list build while the particles are at the sort's positions (right
+  // after it, or after a short list's stop before the step's stages): with the slices'
+  // starts, so that the build skips what the list's radius cannot reach.
+  DeviceBuckets buckets_at_sort(int n) const;
   // Positions at the last sort (the displacement reduction), nullptr unless listed.
   const Vec4* reference_positions() const { return kept_ ? sorted_pos_.get() : nullptr; }
   const NeighbourList& list() const { return list_; }

@@ -23,13 +23,21 @@ __device__ int lower_bound(const int* sorted, int n, int key) {
   return lo;
 }
 
+// Bucket b's range and its x slices' starts (sort_key_of: keys b * kSlicesPerBucket + s);
+// b = num_buckets: the inactive particles.
 __global__ void bucket_ranges_kernel(const int* sorted, int n, int num_buckets, int* first,
-                                     int* count) {
+                                     int* count, int* slice_first) {
   const int b = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (b > num_buckets) return;
-  const int begin = lower_bound(sorted, n, b);
+  const int key = b * kSlicesPerBucket;
+  const int begin = lower_bound(sorted, n, key);
+  const int end = lower_bound(sorted, n, key + kSlicesPerBucket);
   first[b] = begin;
-  count[b] = lower_bound(sorted, n, b + 1) - begin;
+  count[b] = end - begin;
+  slice_first[key] = begin;
+  if (b == num_buckets) return;
+  for (int s = 1; s < kSlicesPerBucket; ++s)
+    slice_first[key + s] = begin + lower_bound(sorted + begin, end - begin, key + s);
 }
 
 int bits_for(int value) {
@@ -43,13 +51,14 @@ int bits_for(int value) {
 BucketSorter::BucketSorter(int num_particles, int num_buckets)
     : n_(num_particles),
       num_buckets_(num_buckets),
-      end_bit_(bits_for(num_buckets)),
+      end_bit_(bits_for(num_buckets * kSlicesPerBucket)),
       keys_(num_particles),
       keys_out_(num_particles),
       index_(num_particles),
       index_out_(num_particles),
       first_(num_buckets + 1),
-      count_(num_buckets + 1) {
+      count_(num_buckets + 1),
+      slice_first_(std::size_t(num_buckets) * kSlicesPerBucket + 1) {
   MPS_CUDA_CHECK(cub::DeviceRadixSort::SortPairs(nullptr, temp_bytes_, keys_.get(), keys_out_.get(),
                                                  index_.get(), index_out_.get(), n_, 0, end_bit_));
   temp_.resize(temp_bytes_);
@@ -58,11 +67,11 @@ BucketSorter::BucketSorter(int num_particles, int num_buckets)
 void BucketSorter::sort(const ParticleView& p, const GridGeometry& g, cudaStream_t stream) {
   int* keys = keys_.get();
   int* index = index_.get();
-  const int sentinel = num_buckets_;
+  const int sentinel = num_buckets_ * kSlicesPerBucket;
   launch_per_particle(n_, stream, "bucket keys", [=] __device__(int i) {
-    int b = is_active(p.type[i]) ? bucket_of(p.pos[i], g) : -1;
-    if (b < 0) p.type[i] = kInactive;
-    keys[i] = b < 0 ? sentinel : b;
+    const int key = is_active(p.type[i]) ? sort_key_of(p.pos[i], g) : -1;
+    if (key < 0) p.type[i] = kInactive;
+    keys[i] = key < 0 ? sentinel : key;
     index[i] = i;
   });
   if (n_ > 0)
@@ -71,7 +80,7 @@ void BucketSorter::sort(const ParticleView& p, const GridGeometry& g, cudaStream
                                                    n_, 0, end_bit_, stream));
   constexpr int kBlock = 256;
   bucket_ranges_kernel<<<(num_buckets_ + 1 + kBlock - 1) / kBlock, kBlock, 0, stream>>>(
-      keys_out_.get(), n_, num_buckets_, first_.get(), count_.get());
+      keys_out_.get(), n_, num_buckets_, first_.get(), count_.get(), slice_first_.get());
   MPS_CUDA_LAUNCHED("bucket ranges");
 }
 

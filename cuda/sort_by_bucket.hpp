@@ -1,5 +1,6 @@
-// Per step on the GPU: bucket number per particle, a stable CUB radix sort by bucket
-// (the CPU's counting sort gives the same order), and the buckets' particle ranges.
+// Per step on the GPU: each particle's key (bucket and x slice, sort_key_of), a stable CUB
+// radix sort by it (the CPU's counting sort gives the same order), and the buckets' and
+// slices' particle ranges.
 #pragma once
 
 #include <cuda_runtime.h>
@@ -18,14 +19,18 @@ class BucketSorter {
   // num_buckets and are marked inactive), sort, ranges. Afterwards order()[new] = old.
   void sort(const ParticleView& p, const GridGeometry& g, cudaStream_t stream);
   const int* order() const { return index_out_.get(); }
+  // Each sorted particle's key (sort_key_of: bucket * kSlicesPerBucket + x slice).
   const int* sorted_keys() const { return keys_out_.get(); }
   // Ranges of buckets 0..num_buckets; the last one holds the inactive particles.
   const int* first() const { return first_.get(); }
   const int* count() const { return count_.get(); }
+  // Where each key's particles start: key k's at slice_first()[k], k up to the inactive
+  // particles' num_buckets * kSlicesPerBucket.
+  const int* slice_first() const { return slice_first_.get(); }
 
  private:
   int n_, num_buckets_, end_bit_;
-  DeviceBuffer<int> keys_, keys_out_, index_, index_out_, first_, count_;
+  DeviceBuffer<int> keys_, keys_out_, index_, index_out_, first_, count_, slice_first_;
   DeviceBuffer<unsigned char> temp_;
   std::size_t temp_bytes_ = 0;
 };

@@ -287,28 +287,34 @@ void CpuBackend::sort_by_bucket() {
   // A restart keys by the positions of the run's last sort: the particles are still in
   // its order, so the sort keeps them there and rebuilds its buckets.
   const bool restored = std::exchange(restored_sort_, false);
+  // By bucket and x slice (sort_key_of), as the GPU sorts: the same order on both.
+  const int keys = nb * kSlicesPerBucket;  // the inactive particles' key
   sort_keys_.resize(n);
   for_each_particle(n, [&](int i) {
     const Vec3 r = restored ? sorted_position_[i] : particles_.position[i];
     const bool sorted_active = restored ? !std::isnan(r.x) : is_active(particles_.type[i]);
-    const int b = sorted_active ? bucket_of(r, g) : -1;
-    if (b < 0) particles_.type[i] = kInactive;
-    sort_keys_[i] = b < 0 ? nb : b;
+    const int key = sorted_active ? sort_key_of(r, g) : -1;
+    if (key < 0) particles_.type[i] = kInactive;
+    sort_keys_[i] = key < 0 ? keys : key;
   });
   std::vector<Bucket>& buckets = grid_.buckets();
-  std::vector<int> start(nb + 1, 0);
+  std::vector<int> start(keys + 1, 0);
   for (int key : sort_keys_) ++start[key];
   int sum = 0;
-  for (int b = 0; b <= nb; ++b) {
-    const int c = start[b];
-    if (b < nb) {
-      buckets[b].first = sum;
-      buckets[b].count = c;
+  for (int key = 0; key <= keys; ++key) {
+    const int c = start[key];
+    if (key < keys) {
+      Bucket& b = buckets[key / kSlicesPerBucket];
+      if (key % kSlicesPerBucket == 0) {
+        b.first = sum;
+        b.count = 0;
+      }
+      b.count += c;
     }
-    start[b] = sum;
+    start[key] = sum;
     sum += c;
   }
-  active_ = sum - (n - start[nb]);
+  active_ = sum - (n - start[keys]);
   order_.resize(n);
   for (int i = 0; i < n; ++i) order_[start[sort_keys_[i]]++] = i;
   particles_.reorder(order_);

@@ -19,9 +19,14 @@ struct GridGeometry {
   int num_buckets() const { return nx * ny * nz; }
 };
 
-// Linear bucket number of a position, x fastest; -1 outside the domain box (the grid
-// itself, rounded up to whole buckets, reaches a little further).
-MPS_HD int bucket_of(Vec3 r, const GridGeometry& g) {
+// The sort's key of a position: its bucket (x fastest) and, within the bucket, which of
+// kSlicesPerBucket equal slices along x it lies in, as bucket * kSlicesPerBucket + slice;
+// -1 outside the domain box (the grid itself, rounded up to whole buckets, reaches a
+// little further). Sorted by it, each bucket row is ordered by slice, so that the GPU's
+// list build reads only the slices of a row that a particle's sphere reaches
+// (for_each_candidate_near, cuda/bucket_rows.cuh). The CPU sorts by the same key.
+inline constexpr int kSlicesPerBucket = 4;
+MPS_HD int sort_key_of(Vec3 r, const GridGeometry& g) {
   if (!(r.x < g.limit_x && r.y < g.limit_y && r.z < g.limit_z)) return -1;
   const real fx = (r.x - g.origin_x) * g.inv_side;
   const real fy = (r.y - g.origin_y) * g.inv_side;
@@ -29,7 +34,16 @@ MPS_HD int bucket_of(Vec3 r, const GridGeometry& g) {
   if (!(fx >= 0 && fy >= 0 && fz >= 0)) return -1;  // also rejects NaN
   const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
   if (ix >= g.nx || iy >= g.ny || iz >= g.nz) return -1;
-  return ix + g.nx * (iy + g.ny * iz);
+  // fx - ix is exact (Sterbenz), and so is the product by a power of two.
+  const int slice = static_cast<int>((fx - real(ix)) * real(kSlicesPerBucket));
+  const int bucket = ix + g.nx * (iy + g.ny * iz);
+  return bucket * kSlicesPerBucket + (slice < kSlicesPerBucket ? slice : kSlicesPerBucket - 1);
+}
+
+// Linear bucket number of a position, x fastest; -1 outside the domain box.
+MPS_HD int bucket_of(Vec3 r, const GridGeometry& g) {
+  const int key = sort_key_of(r, g);
+  return key < 0 ? -1 : key / kSlicesPerBucket;
 }
 
 class BucketGrid {

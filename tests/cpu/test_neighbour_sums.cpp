@@ -300,5 +300,40 @@ TEST(NeighbourSums, ParticleBeyondDomainBoxBecomesInactive) {
   }
 }
 
+// The sort orders by bucket and, within each, by x slice (sort_key_of), stably: the
+// GPU's list build reads a row's slices as contiguous runs. Checked against each
+// particle's own position, independently of the keys the sort computed.
+TEST(NeighbourSums, SortOrdersEachBucketBySlicesAlongX) {
+  testing::RandomOptions o;
+  o.count = 4000;
+  o.crowded = o.on_faces = o.at_edge = true;
+  const Case c = testing::random_case(o, 7);
+  Solver s(c, SolverOptions{});
+  s.sort();
+  const ParticleSet& p = s.host_particles();
+  const GridGeometry& g = s.grid().geometry();
+  const double side = s.grid().side();
+  long last_key = -1, last_id = -1;
+  std::vector<long> in_slice(kSlicesPerBucket, 0);
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    if (p.type[k] == kInactive) continue;
+    const int key = sort_key_of(p.position[k], g);
+    ASSERT_GE(key, 0) << "an active particle outside the grid";
+    EXPECT_EQ(key / kSlicesPerBucket, bucket_of(p.position[k], g));
+    // The position within the key's slice, in double: from the key's bucket's low x face
+    // (to rounding: a particle a hair below a face may go to either side).
+    const int slice = key % kSlicesPerBucket, ix = (key / kSlicesPerBucket) % g.nx;
+    const double within = (double(p.position[k].x) - double(g.origin_x)) / side - ix;
+    EXPECT_NEAR(within, (slice + 0.5) / kSlicesPerBucket, 0.5 / kSlicesPerBucket + 1e-5);
+    EXPECT_GE(key, last_key) << "sorted position " << k;
+    if (key == last_key) EXPECT_GT(p.id[k], last_id) << "the sort is not stable at " << k;
+    ++in_slice[std::size_t(slice)];
+    last_key = key;
+    last_id = p.id[k];
+  }
+  for (int slice = 0; slice < kSlicesPerBucket; ++slice)
+    EXPECT_GT(in_slice[std::size_t(slice)], 100) << "slice " << slice << " holds too few to test";
+}
+
 }  // namespace
 }  // namespace mps
