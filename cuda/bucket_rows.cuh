@@ -47,45 +47,69 @@ __device__ __forceinline__ void for_each_candidate(const DeviceBuckets& g, int b
     for (int j = row_begin[r]; j < row_end[r]; ++j) visit(j);
 }
 
+// Where a particle lies in its bucket b, for near_row_range: the bucket's place in the
+// grid and the particle's offset from its low corner, in sides, as the sort's keys placed
+// it. Taken once a particle.
+struct BucketPlace {
+  int b, ix, iy, iz;
+  real fx, fy, fz;
+};
+__device__ __forceinline__ BucketPlace place_in_bucket(const DeviceBuckets& g, int b,
+                                                       const Vec4& p) {
+  const int ix = b % g.nx, iy = (b / g.nx) % g.ny, iz = b / (g.nx * g.ny);
+  return {b,
+          ix,
+          iy,
+          iz,
+          (p.x - g.origin.x) * g.inv_side - real(ix),
+          (p.y - g.origin.y) * g.inv_side - real(iy),
+          (p.z - g.origin.z) * g.inv_side - real(iz)};
+}
+
+// Row r's candidates of the particle placed at q that may lie within the bucket side of
+// it: of the row only the x slices (the sort's keys) that the side reaches, none where it
+// reaches no part of the row; the whole row where slice_first is not set (the particles
+// no longer at the sort's positions).
+__device__ __forceinline__ void near_row_range(const DeviceBuckets& g, const BucketPlace& q, int r,
+                                               int& begin, int& end) {
+  if (g.slice_first == nullptr) return row_range(g, q.b, r, begin, end);
+  constexpr int kS = kSlicesPerBucket;
+  const int dy = r % 3 - 1, dz = g.stencil == 27 ? r / 3 - 1 : 0;
+  begin = end = 0;
+  if (q.iy + dy < 0 || q.iy + dy >= g.ny || q.iz + dz < 0 || q.iz + dz >= g.nz) return;
+  // The row's nearest y and z from the particle (0 along its own row), in sides, not
+  // below 0 where rounding put it a hair outside its bucket.
+  const real ey = dy == 0 ? real(0) : fmax(dy < 0 ? q.fy : real(1) - q.fy, real(0));
+  const real ez = dz == 0 ? real(0) : fmax(dz < 0 ? q.fz : real(1) - q.fz, real(0));
+  // The side squared and a margin for the rounding of the keys and of this window (1e-3
+  // of a side against float errors of about 1e-6).
+  const real h2 = real(1.002) - ey * ey - ez * ez;
+  if (h2 <= real(0)) return;
+  const real h = sqrt(h2);
+  // The row's slices counted from its left bucket's first; the particle at kS (1 + fx).
+  const int lo = max(int(floor(real(kS) * (real(1) + q.fx - h))), q.ix > 0 ? 0 : kS);
+  const int hi =
+      min(int(floor(real(kS) * (real(1) + q.fx + h))), q.ix < g.nx - 1 ? 3 * kS - 1 : 2 * kS - 1);
+  if (lo > hi) return;
+  const int left = (q.b + g.nx * (dy + g.ny * dz) - 1) * kS;  // may be -kS: lo >= kS then
+  begin = g.slice_first[left + lo];
+  end = g.slice_first[left + hi + 1];
+}
+
 // visit(j) for the candidates of the particle at p in bucket b that may lie within the
-// bucket side of it, in for_each_candidate's order: of each row only the x slices (the
-// sort's keys) that the side reaches from p, rows it cannot reach skipped. About half of
-// the 27 buckets' candidates. Needs the particles at the sort's positions (slice_first
-// set); walks whole rows where it is not.
+// bucket side of it (near_row_range), in for_each_candidate's order: about half of the 27
+// buckets' candidates right after a sort.
 template <class Visit>
 __device__ __forceinline__ void for_each_candidate_near(const DeviceBuckets& g, int b,
                                                         const Vec4& p, Visit visit) {
   if (g.slice_first == nullptr) return for_each_candidate(g, b, visit);
-  constexpr int kS = kSlicesPerBucket;
-  const int ix = b % g.nx, iy = (b / g.nx) % g.ny, iz = b / (g.nx * g.ny);
-  // p within its bucket, in sides, as the sort's keys placed it
-  const real fx = (p.x - g.origin.x) * g.inv_side - real(ix);
-  const real fy = (p.y - g.origin.y) * g.inv_side - real(iy);
-  const real fz = (p.z - g.origin.z) * g.inv_side - real(iz);
-  // The side and a margin for the rounding of the keys and of this window (1e-3 of a side
-  // against float errors of about 1e-6).
-  constexpr real kReach2 = real(1.002);
+  const BucketPlace q = place_in_bucket(g, b, p);
   const int rows = g.stencil / 3;
 #pragma unroll
   for (int r = 0; r < 9; ++r) {
-    const int dy = r % 3 - 1, dz = g.stencil == 27 ? r / 3 - 1 : 0;
-    if (r >= rows || iy + dy < 0 || iy + dy >= g.ny || iz + dz < 0 || iz + dz >= g.nz) continue;
-    // The row's nearest y and z from p (0 along the particle's own row), in sides.
-    // (not below 0 where rounding put p a hair outside its bucket)
-    const real ey = dy == 0 ? real(0) : fmax(dy < 0 ? fy : real(1) - fy, real(0));
-    const real ez = dz == 0 ? real(0) : fmax(dz < 0 ? fz : real(1) - fz, real(0));
-    const real h2 = kReach2 - ey * ey - ez * ez;
-    if (h2 <= real(0)) continue;
-    const real h = sqrt(h2);
-    // The row's slices counted from its left bucket's first; p lies at kS (1 + fx).
-    int lo = int(floor(real(kS) * (real(1) + fx - h)));
-    int hi = int(floor(real(kS) * (real(1) + fx + h)));
-    lo = max(lo, ix > 0 ? 0 : kS);
-    hi = min(hi, ix < g.nx - 1 ? 3 * kS - 1 : 2 * kS - 1);
-    if (lo > hi) continue;
-    const int left = (b + g.nx * (dy + g.ny * dz) - 1) * kS;  // may be -kS: lo >= kS then
-    const int end = g.slice_first[left + hi + 1];
-    for (int j = g.slice_first[left + lo]; j < end; ++j) visit(j);
+    int begin = 0, end = 0;
+    if (r < rows) near_row_range(g, q, r, begin, end);
+    for (int j = begin; j < end; ++j) visit(j);
   }
 }
 

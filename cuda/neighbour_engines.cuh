@@ -182,8 +182,11 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
 // ---- list ------------------------------------------------------------------------------
 // The pass waits on two dependent loads per entry (the list, then the neighbour), so
 // entries are loaded Batch at a time to keep more of them in flight; the sum still
-// runs in list order. Walks entries k, k + step, ... below n of particle i's list, the
-// first at next, one step apart by stride (both list kernels).
+// runs in list order. The last, part-filled batch is loaded at once too (entries past n
+// neither loaded nor added), not walked one by one: a lane's walk takes ceil(entries /
+// Batch) round trips.
+// Walks entries k, k + step, ... below n of particle i's list, the first at next, one step
+// apart by stride (both list kernels).
 template <int kBatch, class Term, class Entry>
 __device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc,
                                           const typename Term::Self& self, int i, const Entry* next,
@@ -199,7 +202,21 @@ __device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc
 #pragma unroll
     for (int b = 0; b < kBatch; ++b) t.add(acc, self, o[b]);
   }
-  for (; k < n; k += step, next += stride) t.add(acc, self, t.other(list_neighbour(i, *next)));
+  if constexpr (kBatch > 1) {
+    if (k >= n) return;
+    // The last, part-filled batch: its loads in flight together, in the same order.
+    Entry e[kBatch - 1];
+#pragma unroll
+    for (int b = 0; b < kBatch - 1; ++b)
+      if (k + b * step < n) e[b] = next[b * stride];
+    Other o[kBatch - 1];
+#pragma unroll
+    for (int b = 0; b < kBatch - 1; ++b)
+      if (k + b * step < n) o[b] = t.other(list_neighbour(i, e[b]));
+#pragma unroll
+    for (int b = 0; b < kBatch - 1; ++b)
+      if (k + b * step < n) t.add(acc, self, o[b]);
+  }
 }
 
 // One lane a particle: the list's interleave is 1 (the engine's lanes).

@@ -252,7 +252,8 @@ __device__ __forceinline__ int group_exclusive_sum(int v, int lane, int& total) 
 }
 
 // kLanes lanes per particle (kRowLanes), lane l walking rows l, l + kLanes, ... of the
-// particle's 9 (2D: 3): its candidates are tested kLanes-fold in parallel. The threads
+// particle's 9 (2D: 3), each only as far as the list's radius reaches after a sort
+// (near_row_range): its candidates are tested kLanes-fold in parallel. The threads
 // builder walks all 27 buckets in one thread, so a case of a few ten thousand particles
 // keeps a few percent of the GPU's lanes busy. The lists keep the threads builder's
 // order: a row's hits go after those of the rows before it (a scan of the lanes'
@@ -269,12 +270,13 @@ __global__ void build_list_by_rows_kernel(const Vec4* pos4, DeviceBuckets g,
   const int b = exists ? g.bucket_of_particle(i) : g.num_buckets;
   const Vec4 self = exists ? pos4[i] : Vec4{};
   const bool listed = b < g.num_buckets && append.lists(self);
+  const BucketPlace place = place_in_bucket(g, listed ? b : 0, self);
   const int rows = g.stencil / 3;
   int found = 0, near_found = 0;  // the earlier passes' hits, alike on the group's lanes
   for (int first_row = 0; first_row < 9; first_row += kLanes) {  // the same on every lane
     const int r = first_row + lane;
     int begin = 0, end = 0;
-    if (listed && r < rows) row_range(g, b, r, begin, end);
+    if (listed && r < rows) near_row_range(g, place, r, begin, end);
     unsigned long long hit = 0, near_hit = 0;
     int hits = 0, near_hits = 0;
     for (int j = begin; j < end; ++j) {
