@@ -187,36 +187,35 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
 // Batch) round trips.
 // Walks entries k, k + step, ... below n of particle i's list, the first at next, one step
 // apart by stride (both list kernels).
+// kCount entries from k, their loads in flight together, added in order; kMasked: only
+// those below n (the last, part-filled batch).
+template <int kCount, bool kMasked, class Term, class Entry>
+__device__ __forceinline__ void walk_batch(const Term& t, typename Term::Acc& acc,
+                                           const typename Term::Self& self, int i,
+                                           const Entry* next, int k, int n, int step,
+                                           std::size_t stride) {
+  const auto in = [&](int b) { return !kMasked || k + b * step < n; };
+  Entry e[kCount];
+#pragma unroll
+  for (int b = 0; b < kCount; ++b)
+    if (in(b)) e[b] = next[b * stride];
+  typename Term::Other o[kCount];
+#pragma unroll
+  for (int b = 0; b < kCount; ++b)
+    if (in(b)) o[b] = t.other(list_neighbour(i, e[b]));
+#pragma unroll
+  for (int b = 0; b < kCount; ++b)
+    if (in(b)) t.add(acc, self, o[b]);
+}
+
 template <int kBatch, class Term, class Entry>
 __device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc,
                                           const typename Term::Self& self, int i, const Entry* next,
                                           int k, int n, int step, std::size_t stride) {
-  using Other = typename Term::Other;
-  for (; k + (kBatch - 1) * step < n; k += kBatch * step, next += kBatch * stride) {
-    Entry e[kBatch];
-#pragma unroll
-    for (int b = 0; b < kBatch; ++b) e[b] = next[b * stride];
-    Other o[kBatch];
-#pragma unroll
-    for (int b = 0; b < kBatch; ++b) o[b] = t.other(list_neighbour(i, e[b]));
-#pragma unroll
-    for (int b = 0; b < kBatch; ++b) t.add(acc, self, o[b]);
-  }
-  if constexpr (kBatch > 1) {
-    if (k >= n) return;
-    // The last, part-filled batch: its loads in flight together, in the same order.
-    Entry e[kBatch - 1];
-#pragma unroll
-    for (int b = 0; b < kBatch - 1; ++b)
-      if (k + b * step < n) e[b] = next[b * stride];
-    Other o[kBatch - 1];
-#pragma unroll
-    for (int b = 0; b < kBatch - 1; ++b)
-      if (k + b * step < n) o[b] = t.other(list_neighbour(i, e[b]));
-#pragma unroll
-    for (int b = 0; b < kBatch - 1; ++b)
-      if (k + b * step < n) t.add(acc, self, o[b]);
-  }
+  for (; k + (kBatch - 1) * step < n; k += kBatch * step, next += kBatch * stride)
+    walk_batch<kBatch, false>(t, acc, self, i, next, k, n, step, stride);
+  if constexpr (kBatch > 1)
+    if (k < n) walk_batch<kBatch - 1, true>(t, acc, self, i, next, k, n, step, stride);
 }
 
 // One lane a particle: the list's interleave is 1 (the engine's lanes).

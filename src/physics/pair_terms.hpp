@@ -93,10 +93,15 @@ MPS_HD void combine(CorrectedGradientAcc& a, CorrectedGradientAcc b) {
 }
 
 // ---- weights -------------------------------------------------------------------------
-// The forms every weight W has besides its (r, 1/r) one: of a distance r (lattice sums,
-// wall forces, tests) and of a pair's Distance (the pair loops).
+// The forms every weight W has besides its (r, 1/r) density and gradient: of a distance r
+// (lattice sums, wall forces, tests) and of a pair's Distance (the pair loops); and the
+// Laplacian's weight, the density's in both schemes.
 template <class W>
 struct WeightForms {
+  template <class T>
+  MPS_HD static T laplacian(T r, T inv_r, T re) {
+    return W::density(r, inv_r, re);
+  }
   template <class T>
   MPS_HD static T density(T r, T re) {
     return W::density(r, T(1) / r, re);
@@ -125,13 +130,8 @@ struct PFlowWeights : WeightForms<PFlowWeights> {
   MPS_HD static T gradient(T r, T inv_r, T re) {
     return (re - r) * (re + r) * inv_r * (T(1) / re);
   }
-  template <class T>
-  MPS_HD static T laplacian(T r, T inv_r, T re) {
-    return density(r, inv_r, re);
-  }
   using WeightForms<PFlowWeights>::density;
   using WeightForms<PFlowWeights>::gradient;
-  using WeightForms<PFlowWeights>::laplacian;
 };
 
 // Koshizuka's textbook weight, one kernel for every operator.
@@ -144,13 +144,8 @@ struct TextbookWeights : WeightForms<TextbookWeights> {
   MPS_HD static T gradient(T r, T inv_r, T re) {
     return density(r, inv_r, re);
   }
-  template <class T>
-  MPS_HD static T laplacian(T r, T inv_r, T re) {
-    return density(r, inv_r, re);
-  }
   using WeightForms<TextbookWeights>::density;
   using WeightForms<TextbookWeights>::gradient;
-  using WeightForms<TextbookWeights>::laplacian;
 };
 
 // A particle's position and type: on the GPU from the packed record (one 16-byte load),
