@@ -6,6 +6,7 @@
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "mps/cuda_backend.hpp"
 #include "per_particle.cuh"
@@ -98,6 +99,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.least_pressure_first = e.least_pressure_first;
   cfg.list_lanes = e.list_lanes;
   cfg.collision_list = e.collision_list;
+  cfg.collision_in_density = e.collision_in_density;
   cfg.list_interleaved = e.list_lanes > 1 && e.list_interleaved;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
@@ -301,6 +303,7 @@ void CudaBackend::upload_dt(double dt) {
 // A due rebuild (sort, tiles, list) replays as one CUDA graph: launched one by one, its
 // dozen kernels and copies cost more in launch latency than on the GPU.
 void CudaBackend::sort_by_bucket() {
+  take_collided();
   if (search_.due(cfg_)) {
     DeviceParticles& from = arrays_[current_];
     DeviceParticles& to = arrays_[sorted_side(current_)];
@@ -326,17 +329,39 @@ void CudaBackend::move_solids(const RigidSteps& steps) {
 // nothing that a pass of the same stage writes, so the parts sum as the whole does; the
 // per-particle updates (which write what the passes read) run once the pass is whole.
 void CudaBackend::viscosity_and_predict(double dt, StagePart part) {
+  take_collided();
   if (!part_now(part, true)) return;
   if (part != StagePart::kRest) upload_dt(dt);
   launch_viscosity(args(part));
   finish_part(part, DeferredUpdate::kPredict, [&] { launch_predict(args(), dt_d_.get()); });
 }
 
+// On the list engine, where no halo reads the collided velocities before the density pass
+// and that pass reads no velocities, the density pass computes the collision (the engine's
+// collision_in_density; the gradient pass then takes the velocities) or takes the
+// collision pass's velocities: a launch or two fewer a step.
 void CudaBackend::collision(double, StagePart part) {
   if (!part_now(part, true)) return;
+  const bool later =
+      cfg_.engine == Engine::kList && part == StagePart::kAll && !halo_ && !k_.continuity;
+  if (later && cfg_.collision_in_density) {
+    collided_ = Collided::kToCompute;
+    return;
+  }
   launch_collision(args(part));
+  if (later) {
+    collided_ = Collided::kInAccel;
+    return;
+  }
   finish_part(part, DeferredUpdate::kCollision,
               [&] { launch_apply_collision(args(), dt_d_.get()); });
+}
+
+// The collision's velocities, where they were left to a pass that has not run.
+void CudaBackend::take_collided() {
+  const Collided c = std::exchange(collided_, Collided::kApplied);
+  if (c == Collided::kToCompute) launch_collision(args());
+  if (c != Collided::kApplied) launch_apply_collision(args(), dt_d_.get());
 }
 
 // The continuity model's compression advances after the pass, and the pack carries the
@@ -345,7 +370,15 @@ void CudaBackend::density_and_pressure(double dt, StagePart part) {
   if (!part_now(part, !k_.continuity)) return;
   // The step's dt is on the device since viscosity_and_predict (a graph's node copies it).
   const double* d_dt = dt > 0 ? dt_d_.get() : zero_dt_d_.get();
-  launch_number_density(args(part), d_dt);
+  CollisionInDensity with = CollisionInDensity::kNone;
+  if (collided_ == Collided::kToCompute) {
+    with = CollisionInDensity::kCompute;
+    collided_ = Collided::kInGradient;
+  } else if (collided_ == Collided::kInAccel) {
+    with = CollisionInDensity::kTakeVelocities;
+    collided_ = Collided::kApplied;
+  }
+  launch_number_density(args(part), d_dt, with);
   finish_part(part, DeferredUpdate::kNone, [&] {
     if (k_.continuity) launch_advance_compression(args(), d_dt);
   });
@@ -368,8 +401,13 @@ void CudaBackend::min_pressure() {
 
 // With shifting the positions move again after the corrector: that stage goes whole.
 void CudaBackend::gradient_and_correct(double, StagePart part) {
+  const bool then_collided = collided_ == Collided::kInGradient;
+  if (then_collided)
+    collided_ = Collided::kApplied;
+  else
+    take_collided();
   if (!part_now(part, !shifting_)) return;
-  launch_pressure_gradient(args(part));
+  launch_pressure_gradient(args(part), then_collided);
   finish_part(part, DeferredUpdate::kCorrect, [&] {
     launch_correct(args(), dt_d_.get(), grid_.geometry(), search_.reference_positions(),
                    shifting_ ? StepReductions{} : reductions());
@@ -483,18 +521,22 @@ StepsRun CudaBackend::run_steps(const StepRun& run, const std::function<void()>&
   };
   launches.in_place = one_copy_;
   // Captured for the side given, as the host's launches would run there.
-  launches.stages = [&](int side) {
+  launches.stages = [&](int side, const LoopEnd& end) {
     struct Restore {
       CudaBackend& b;
       int side;
       ~Restore() {
         b.current_ = side;
         b.dt_on_device_ = false;
+        b.loop_end_ = {};
       }
     } restore{*this, current_};
     current_ = side;
     dt_on_device_ = true;
+    loop_end_ = end;
+    loop_end_taken_ = false;
     stages();
+    return loop_end_taken_;
   };
   for (bool rebuild = false;;) {
     const int from = current_;
@@ -538,6 +580,7 @@ void CudaBackend::neighbour_pass(Stage stage) {
 }
 
 const ParticleSet& CudaBackend::host_particles() {
+  take_collided();
   timer_.collect();
   arrays_[current_].download(host_, stream_);
   MPS_CUDA_CHECK(cudaStreamSynchronize(stream_));
@@ -545,6 +588,7 @@ const ParticleSet& CudaBackend::host_particles() {
 }
 
 std::shared_ptr<ParticleCopy> CudaBackend::copy_particles() {
+  take_collided();
   timer_.collect();
   return output_.copy(arrays_[current_], host_.size(), stream_);
 }
@@ -557,6 +601,7 @@ const std::vector<std::int64_t>& CudaBackend::local_ids() {
 }
 
 void CudaBackend::set_halo_slots(const HaloSlots& s) {
+  halo_ = true;
   const auto put = [&](DeviceBuffer<int>& d, const std::vector<int>& slots) {
     d.resize(slots.size());
     d.upload(slots.data(), slots.size(), stream_);

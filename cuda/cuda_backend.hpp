@@ -137,6 +137,14 @@ class CudaBackend final : public StepBackend {
   bool use_graphs_ = true;
   bool steps_on_gpu_ = true;   // SolverOptions::steps_on_gpu
   bool dt_on_device_ = false;  // capturing for the step loop, which sets dt on the device
+  LoopEnd loop_end_;           // the same capture's step end, for reductions()
+  bool loop_end_taken_ = false;
+  bool halo_ = false;  // decomposed: halo slots set, exchanges between stages
+  // Where the step's collision stands: its velocities applied; in accel, for the density
+  // pass to take; to be computed by the density pass; in accel, for the gradient pass.
+  enum class Collided { kApplied, kInAccel, kToCompute, kInGradient };
+  Collided collided_ = Collided::kApplied;
+  void take_collided();
   // SolverOptions::one_copy, or two copies do not fit: arrays_[1] stays empty and the
   // sort gathers into arrays_[0] field by field.
   bool one_copy_ = false;
@@ -171,7 +179,13 @@ class CudaBackend final : public StepBackend {
   DeviceBuffer<int> exchange_index_d_;
   DeviceBuffer<unsigned char> records_d_;
   DeviceBuffer<std::int64_t> ids_d_;
-  StepReductions reductions() { return {reductions_d_.get(), d_reductions_out_}; }
+  // The step's reductions; in a capture for the step loop, the step's end with them (once a
+  // step: the kernel that takes it is the step's last).
+  StepReductions reductions() {
+    StepReductions r{reductions_d_.get(), d_reductions_out_, loop_end_, !solids_move_};
+    loop_end_taken_ = loop_end_taken_ || loop_end_.on();
+    return r;
+  }
   NeighbourSearch search_;
   // Pinned host dt, copied to the device by the step's first node.
   double* h_dt_ = nullptr;

@@ -108,14 +108,16 @@ struct EngineConfig {
   int list_lanes = 1;                 // see EngineEntry
   bool collision_list = false;        // see EngineEntry
   bool list_interleaved = false;      // see EngineEntry
+  bool collision_in_density = false;  // see EngineEntry
 };
 
 // Everything of the configuration that chooses a pass's kernels, in one number (a
 // captured step replays only while it is the same).
 inline int launch_variant(const EngineConfig& cfg) {
   return int(cfg.engine) +
-         16 * (cfg.list_lanes + 16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list) +
-                                      4 * int(cfg.list_interleaved)));
+         16 * (cfg.list_lanes +
+               16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list) +
+                     4 * int(cfg.list_interleaved) + 8 * int(cfg.collision_in_density)));
 }
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:

@@ -134,6 +134,10 @@ __device__ __forceinline__ void shuffle_combine(CorrectedGradientAcc& a, int lan
   shuffle_combine(a.gradient, lane_mask);
   shuffle_combine(a.moment, lane_mask);
 }
+__device__ __forceinline__ void shuffle_combine(DensityCollisionAcc& a, int lane_mask) {
+  shuffle_combine(a.density, lane_mask);
+  shuffle_combine(a.collision, lane_mask);
+}
 __device__ __forceinline__ void shuffle_combine(ContinuityAcc& a, int lane_mask) {
   shuffle_combine(a.density, lane_mask);
   shuffle_combine(a.divergence, lane_mask);
@@ -341,6 +345,30 @@ __global__ void tile_kernel(Term term, DeviceBuckets g) {
 }
 
 // ---- launch ----------------------------------------------------------------------------
+// The list engine's kernels alone: for the terms only its fused stages use, which need no
+// kernels of the other engines (each a module to load at its first launch).
+template <class Term>
+void launch_list_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
+                        cudaStream_t stream, const char* stage) {
+  if (cfg.engine != Engine::kList)
+    throw std::logic_error(std::string(stage) + ": a list engine's stage");
+  if (g.list.count == nullptr) throw std::logic_error(std::string(stage) + ": no neighbour list");
+  if (g.num_buckets == 0 || g.num_particles == 0) return;
+  const int block = cfg.block_size;
+  if (cfg.list_lanes == 2) {  // the batch of 4
+    launch_list<4, 2>(term, g, block, stream);
+  } else if (cfg.list_lanes == 4) {
+    launch_list<4, 4>(term, g, block, stream);
+  } else if (cfg.list_batch == 1) {
+    launch_list<1, 1>(term, g, block, stream);
+  } else if (cfg.list_batch == 8) {
+    launch_list<8, 1>(term, g, block, stream);
+  } else {
+    launch_list<4, 1>(term, g, block, stream);
+  }
+  MPS_CUDA_LAUNCHED(stage);
+}
+
 template <class Term>
 void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
                    cudaStream_t stream, const char* stage) {
@@ -363,21 +391,7 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
         thread_kernel<<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
       break;
     case Engine::kList:
-      if (g.list.count == nullptr)
-        throw std::logic_error(std::string(stage) + ": no neighbour list");
-      if (g.num_particles == 0) break;
-      if (cfg.list_lanes == 2) {  // the batch of 4
-        launch_list<4, 2>(term, g, block, stream);
-      } else if (cfg.list_lanes == 4) {
-        launch_list<4, 4>(term, g, block, stream);
-      } else if (cfg.list_batch == 1) {
-        launch_list<1, 1>(term, g, block, stream);
-      } else if (cfg.list_batch == 8) {
-        launch_list<8, 1>(term, g, block, stream);
-      } else {
-        launch_list<4, 1>(term, g, block, stream);
-      }
-      break;
+      return launch_list_engine(term, g, cfg, stream, stage);
     case Engine::kWarp:
       if constexpr (kAnyEngine) {
         const int warps_per_block = block / 32;

@@ -4,15 +4,28 @@
 
 namespace mps::cuda {
 
-void launch_pressure_gradient(const StageArgs& a) {
+namespace {
+
+// The term, or the same first taking the collided velocities (ThenCollided).
+template <class Term>
+void launch_gradient_pass(const Term& term, const StageArgs& a, bool then_collided) {
+  if (then_collided)
+    launch_list_engine(ThenCollided<Term>{term}, a.g, a.cfg, a.stream,
+                       "pressure gradient, the collided velocities taken");
+  else
+    launch_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
+}
+
+}  // namespace
+
+void launch_pressure_gradient(const StageArgs& a, bool then_collided) {
   with_gradient_term(a.scheme, a.gradient_form, a.gradient_correction, a.p, a.k, [&](auto term) {
     using Term = decltype(term);
     if constexpr (Term::kReadsLeastPressure) {
       if (finds_least_pressure_in_gradient(a.cfg))
-        return launch_engine(LeastPressureFirst<Term>{term}, a.g, a.cfg, a.stream,
-                             "pressure gradient");
+        return launch_gradient_pass(LeastPressureFirst<Term>{term}, a, then_collided);
     }
-    launch_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
+    launch_gradient_pass(term, a, then_collided);
   });
 }
 

@@ -28,10 +28,19 @@ struct StageArgs {
 // Neighbour passes: raw results in accel / number_density + pressure / min_pressure.
 void launch_viscosity(const StageArgs& a);
 void launch_collision(const StageArgs& a);
+// What a step's density pass also does for the collision on the list engine, a launch
+// fewer each (not with the continuity model, which reads the velocities): take each fluid
+// particle's velocity
+// after collision (launch_apply_collision's copy), or compute the collision in the same
+// walk (DensityAndCollisionTerm), its velocities left in accel for the gradient pass.
+enum class CollisionInDensity { kNone, kTakeVelocities, kCompute };
 // d_dt: the step's dt on the device (the continuity model's mid-step; 0 for output).
-void launch_number_density(const StageArgs& a, const double* d_dt);
+void launch_number_density(const StageArgs& a, const double* d_dt,
+                           CollisionInDensity collision = CollisionInDensity::kNone);
 void launch_min_pressure(const StageArgs& a);
-void launch_pressure_gradient(const StageArgs& a);
+// then_collided (list engine): each fluid particle first takes its velocity after
+// collision from accel.
+void launch_pressure_gradient(const StageArgs& a, bool then_collided = false);
 void launch_particle_shift(const StageArgs& a);
 // Options: extrapolated wall pressures after the density; smoothed output pressure.
 // d_moving: the moving solids' step on the device (the walls' acceleration).

@@ -19,21 +19,9 @@ __global__ void rebuilt_kernel(StepLoopState* s, int side, cudaGraphConditionalH
   cudaGraphSetConditional(loop, !s->list_short);
 }
 
-// What Solver::step does after the stages, on the same numbers in the same order; the
-// loop goes on unless the next step rebuilds.
-__global__ void finish_step_kernel(StepLoopState* s, cudaGraphConditionalHandle loop) {
-  const real speed = real(sqrt(double(__uint_as_float(s->totals[0]))));
-  s->displacement = sqrt(double(__uint_as_float(s->totals[1])));
-  s->inactive = s->totals[2];
-  s->time = s->time + s->dt;
-  ++s->steps;
-  s->speed = speed;
-  s->fault = !(isfinite(speed) && double(speed) <= s->fault_speed);
-  const double dt = next_dt(s->limits, speed);
-  s->dt = dt;
-  *s->step_dt = dt;
-  s->due = !s->keeps_order || rebuild_needed(s->displacement, double(speed), dt, s->skin);
-  cudaGraphSetConditional(loop, !s->fault && !s->due && s->time < s->until && s->steps < s->budget);
+// finish_step after the stages, where no kernel of theirs did.
+__global__ void finish_step_kernel(LoopEnd end) {
+  finish_step(end, end.state->totals);
 }
 
 }  // namespace
@@ -70,7 +58,7 @@ void StepLoop::run(StepLoopState& state, bool rebuild, const Key& key, cudaStrea
   state = *state_h_;
 }
 
-// [rebuild from `side`, rebuilt_kernel] -> WHILE { stages, finish_step_kernel }
+// [rebuild from `side`, rebuilt_kernel] -> WHILE { stages[, finish_step_kernel] }
 void StepLoop::capture(Loop& loop, int side, bool rebuild, cudaStream_t stream,
                        const Launches& launches) {
   if (loop.exec) MPS_CUDA_CHECK(cudaGraphExecDestroy(loop.exec));
@@ -92,8 +80,9 @@ void StepLoop::capture(Loop& loop, int side, bool rebuild, cudaStream_t stream,
     cudaGraph_t body = nullptr;
     add_conditional(graph, leaves, on, cudaGraphCondTypeWhile, 1, &body);
     capture_into(body, {}, stream, [&] {
-      launches.stages(stages_side);
-      finish_step_kernel<<<1, 1, 0, stream>>>(s, on);
+      const LoopEnd end{s, on};
+      if (launches.stages(stages_side, end)) return;
+      finish_step_kernel<<<1, 1, 0, stream>>>(end);
       MPS_CUDA_LAUNCHED("step loop: finish the step");
     });
     MPS_CUDA_CHECK(cudaGraphInstantiate(&loop.exec, graph, 0));

@@ -224,7 +224,7 @@ StepRun run_steps(const Case& c, const Options& o, const std::string& engine, bo
   const double free_before = bench::gpu_free_bytes();
   // The physics a run with this engine uses (its bucket skin where the case sets none).
   Case run_case = c;
-  run_case.physics = physics_for(Backend::kCuda, options, c.physics);
+  run_case.physics = physics_for(Backend::kCuda, options, c.physics, long(c.particles.size()));
   auto s = make_solver(Backend::kCuda, run_case, options);
   s->update_output_fields();  // sorts (and builds the list)
   run.bytes_per_particle = (free_before - bench::gpu_free_bytes()) / double(c.particles.size());
@@ -246,7 +246,8 @@ StepRun run_steps(const Case& c, const Options& o, const std::string& engine, bo
 // points spread over the first o.steps steps; one row per part.
 void run_rebuild_parts(const Case& c, const Options& o, Report& r) {
   Case run_case = c;
-  run_case.physics = physics_for(Backend::kCuda, {}, c.physics);  // the list engine's skin
+  run_case.physics = physics_for(Backend::kCuda, {}, c.physics,
+                                 long(c.particles.size()));  // the list engine's skin
   auto s = make_solver(Backend::kCuda, run_case, {});
   s->update_output_fields();
   const char* forms[2] = {"compact", "32-bit"};

@@ -29,6 +29,14 @@ __global__ void touch(float* a, int n) {
   const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
   if (i < n) a[i] = a[i] * 0.999f + 1.f;
 }
+// The same, launched as a programmatic dependent of the kernel before it: its blocks may
+// start as the one before drains, and wait for its results here.
+__global__ void touch_after(float* a, int n) {
+  cudaTriggerProgrammaticLaunchCompletion();
+  cudaGridDependencySynchronize();
+  const int i = int(blockIdx.x * blockDim.x + threadIdx.x);
+  if (i < n) a[i] = a[i] * 0.999f + 1.f;
+}
 __global__ void count_down(int* left, cudaGraphConditionalHandle loop) {
   if (--*left <= 0) cudaGraphSetConditional(loop, 0);
 }
@@ -38,8 +46,25 @@ struct Bench {
   float* data = nullptr;
   int* left = nullptr;
 
+  bool dependent = false;  // kernels after the first launched as programmatic dependents
+
   void kernels(int k) const {
-    for (int j = 0; j < k; ++j) touch<<<(kN + 255) / 256, 256, 0, stream>>>(data, kN);
+    for (int j = 0; j < k; ++j) {
+      if (!dependent || j == 0) {
+        touch<<<(kN + 255) / 256, 256, 0, stream>>>(data, kN);
+        continue;
+      }
+      cudaLaunchConfig_t config{};
+      config.gridDim = dim3((kN + 255) / 256);
+      config.blockDim = dim3(256);
+      config.stream = stream;
+      cudaLaunchAttribute attribute{};
+      attribute.id = cudaLaunchAttributeProgrammaticStreamSerialization;
+      attribute.val.programmaticStreamSerializationAllowed = 1;
+      config.attrs = &attribute;
+      config.numAttrs = 1;
+      CHECK(cudaLaunchKernelEx(&config, touch_after, data, kN));
+    }
   }
   static double now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
@@ -119,6 +144,11 @@ int main(int argc, char** argv) {
               b.loop(9, 0, 0, iterations));
   std::printf("  WHILE body,              12 kernels           %7.2f\n",
               b.loop(12, 0, 0, iterations));
+  b.dependent = true;
+  std::printf("  host graph + sync,        9 kernels, PDL      %7.2f\n", b.host(9, iterations));
+  std::printf("  WHILE body,               9 kernels, PDL      %7.2f\n",
+              b.loop(9, 0, 0, iterations));
+  b.dependent = false;
   std::printf("  WHILE body, SWITCH {9 kernels}                %7.2f\n",
               b.loop(0, 1, 9, iterations));
   std::printf("  WHILE body, 1 kernel, SWITCH {9 kernels}      %7.2f\n",

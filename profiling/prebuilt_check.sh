@@ -111,7 +111,7 @@ if ! skip tests; then
 fi
 if ! skip tts; then
 mkdir -p "$OUT/tts"
-ENGINES="${ENGINES:-list-lanes4-fusedmin-collision-interleaved list-lanes4-fusedmin-collision list}" \
+ENGINES="${ENGINES:-list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-collision-interleaved list}" \
   CASES="${TTS_CASES:-output}" LOGS="$OUT/tts" BUILDS="$B ${TTS_OTHERS:-}" \
   timeout "${TTS_T:-45}" profiling/time_to_solution.sh "${TTS_REPEATS:-1}" > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
@@ -134,12 +134,12 @@ if [ -n "${OLD:-}" ]; then  # OLD: a folder with an earlier mpsflow, timed besid
   el tts_old
 fi
 if ! skip skins; then  # the skin that gives the fewest microseconds with a cheaper list build
-  ENGINES="${SKIN_ENGINES:-list-lanes4-fusedmin-collision-interleaved}" SKINS="${SKINS:-0.15 0.2 0.25}" CASES=no_output \
+  ENGINES="${SKIN_ENGINES:-list-lanes4-fusedmin-densitycollision}" SKINS="${SKINS:-0.15 0.2 0.25}" CASES=no_output \
     LOGS="$OUT/tts" BUILDS="$B" timeout 60 profiling/time_to_solution.sh 1 > "$OUT/skins.txt" 2>&1
   cat "$OUT/skins.txt"; el skins
 fi
 if ! skip profile; then
-for engine in ${PROFILE_ENGINES:-list-lanes4-fusedmin-collision-interleaved list}; do
+for engine in ${PROFILE_ENGINES:-list-lanes4-fusedmin-densitycollision list}; do
   timeout 15 "$B/mpsflow" run cases/dambreak.toml --backend cuda --engine "$engine" --profile-stages \
     --out /tmp/prof --overwrite --quiet
   { echo "engine $engine:"; grep -E '^(step|rebuilds|wall) ' /tmp/prof/run.log; tail -n 12 /tmp/prof/run.log; } \
@@ -165,7 +165,7 @@ if ! skip bench; then
 # the paper's protocol for every engine, each density pass with its share of the search
 # at the full runs' rebuild rates (the time-to-solution logs above)
 shares=()
-for e in list-lanes4-fusedmin-collision-interleaved list; do
+for e in list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-collision-interleaved list; do
   log="$OUT/tts/$(basename "$B")_dambreak_output_$e.log"
   [ -f "$log" ] && shares+=(--rebuilds-from "$e=$log")
 done
@@ -174,7 +174,7 @@ timeout 120 "$B/profiling/mpsflow-bench" cases/dambreak.toml --no-cpu --steps 20
 cat "$OUT/rebuild.md"; el bench
 fi
 if ! skip sanitize; then
-for engine in ${SAN_ENGINES:-list-lanes4-fusedmin-collision-interleaved list}; do
+for engine in ${SAN_ENGINES:-list-lanes4-fusedmin-densitycollision list}; do
   for tool in memcheck racecheck; do
     # racecheck cannot run the step loop's graphs (the process fails under it): host steps.
     host=(); [ $tool = racecheck ] && host=(--host-steps)

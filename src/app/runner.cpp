@@ -907,7 +907,8 @@ int run_case(const RunOptions& opt, World& w) {
   const Backend backend = resolve_backend(opt.backend);
   if (!agree(w, attempt([&] {
                in = load_inputs(opt, backend);
-               in.c.physics = physics_for(backend, opt.solver, in.c.physics);
+               in.c.physics =
+                   physics_for(backend, opt.solver, in.c.physics, long(in.particles.size()));
              })))
     return 2;
   const double inputs_seconds = seconds_since(run_start);

@@ -72,6 +72,15 @@ MPS_HD void combine(ShiftAcc& a, ShiftAcc b) {
   a.gradient += b.gradient;
   a.normal += b.normal;
 }
+// The number density's sum and the collision's velocity change, from one walk.
+struct DensityCollisionAcc {
+  real density = 0;
+  Vec3 collision;
+};
+MPS_HD void combine(DensityCollisionAcc& a, DensityCollisionAcc b) {
+  a.density += b.density;
+  a.collision += b.collision;
+}
 // A symmetric 3x3 matrix as two vectors, its diagonal (xx, yy, zz) and its off-diagonal
 // (xy, xz, yz), so that engines combine it as they combine vectors.
 struct SymMat3 {
@@ -486,6 +495,66 @@ struct CollisionTerm : VelocityTermBase {
     acc += collision_factor(approach, r2, k) * d;
   }
   MPS_HD void finish(int i, const Self& s, Acc acc) const { p.accel[i] = s.u + acc; }
+};
+
+// ---- the number density and the collision in one walk ----------------------------------
+// Both read the predicted positions, neither what the other writes (n and P; the velocity
+// after collision, in accel): one walk of a particle's neighbours serves both, the
+// collision's pairs as CollisionTerm's, each neighbour's velocity loaded only for a pair
+// closer than the collision distance. The velocity after collision stays in accel for the
+// gradient pass to take (ThenCollided), since the neighbours' are read until the pass ends.
+template <class W>
+struct DensityAndCollisionTerm {
+  ParticleView p;
+  StageConstants k;
+  // The particle's own velocity is loaded only for a close pair, and a neighbour's type
+  // shares a word with its index (index * 4 + type + 1): the walk's registers stay near
+  // the density pass's.
+  struct Self {
+    Vec3 r;
+    std::int8_t type;
+    int i;
+  };
+  struct Other {
+    Vec3 r;
+    int index_type;
+    MPS_HD std::int8_t type() const { return std::int8_t((index_type & 3) - 1); }
+    MPS_HD int index() const { return index_type >> 2; }
+  };
+  using Acc = DensityCollisionAcc;
+
+  MPS_HD bool applies(int i) const { return has_own_density(p.type[i]); }
+  MPS_HD Self self(int i) const { return {p.pos[i], p.type[i], i}; }
+  MPS_HD Other other(int j) const {
+    const Point q = point_of(p, j);
+    return {q.r, j * 4 + (q.type + 1)};
+  }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    const Vec3 d = o.r - s.r;
+    const real r2 = norm2(d);
+    const std::int8_t type = o.type();
+    acc.density += density_pair<W>(r2, is_active(type), k.re_density);
+    if (!is_fluid(s.type) || !pair_within(r2, k.collision_distance) || !is_momentum_neighbour(type))
+      return;
+    const real approach = dot(p.vel[s.i] - p.vel[o.index()], d);
+    if (approach <= real(0)) return;
+    acc.collision += collision_factor(approach, r2, k) * d;
+  }
+  MPS_HD void finish(int i, const Self& s, Acc acc) const {
+    NumberDensityTerm<W>{p, k}.finish(i, {s.r, s.type}, acc.density);
+    if (is_fluid(s.type)) p.accel[i] = p.vel[i] + acc.collision;
+  }
+};
+
+// A term that first takes a fluid particle's velocity after collision from accel into its
+// velocity (apply_collision), for a pass that reads no velocity and no accel but its own
+// particle's before it writes it (the density pass, the gradient pass).
+template <class Term>
+struct ThenCollided : Term {
+  MPS_HD void finish(int i, const typename Term::Self& s, typename Term::Acc acc) const {
+    if (is_fluid(this->p.type[i])) this->p.vel[i] = this->p.accel[i];
+    Term::finish(i, s, acc);
+  }
 };
 
 // ---- particle shifting (physics.shifting = "fickian", docs/physics.md section 10) -------

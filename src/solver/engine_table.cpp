@@ -11,9 +11,14 @@ const EngineEntry& find_engine(Backend backend, const std::string& name) {
                            " engine '" + name + "' (" + engine_names(backend) + ")");
 }
 
-PhysicsParams physics_for(Backend backend, const SolverOptions& options, PhysicsParams physics) {
+PhysicsParams physics_for(Backend backend, const SolverOptions& options, PhysicsParams physics,
+                          long particles) {
   const EngineEntry& e = find_engine(backend, options.engine);
-  if (!physics.bucket_skin_given && e.bucket_skin > 0) physics.bucket_skin = e.bucket_skin;
+  if (physics.bucket_skin_given) return physics;
+  if (e.small_case_skin > 0 && particles < kSmallCaseParticles)
+    physics.bucket_skin = e.small_case_skin;
+  else if (e.bucket_skin > 0)
+    physics.bucket_skin = e.bucket_skin;
   return physics;
 }
 

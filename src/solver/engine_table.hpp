@@ -86,7 +86,20 @@ struct EngineEntry {
   // runs. The default, list-lanes4-fusedmin-collision-interleaved, has it: the full dam
   // break's steps took 4.48-4.50 s against 4.75-4.76 s without (H100, seventeenth session).
   bool list_interleaved = false;
+  // GPU: the collision computed by the density pass's walk (DensityAndCollisionTerm), its
+  // velocities taken by the gradient pass: two launches fewer a step, and no short list.
+  bool collision_in_density = false;
+  // The bucket skin where the case sets none and has fewer than kSmallCaseParticles
+  // particles (0: bucket_skin). Too few to fill the GPU, their passes cost little more
+  // for longer lists, while a rebuild's dozen launches cost the same: the textbook case
+  // (19k) took 0.0627 ms a step at 0.4 against 0.0740 at 0.3 (473 rebuilds against 787),
+  // the dam break (225k) is fastest at 0.25-0.3 (H100, profiling/RESULTS.md).
+  double small_case_skin = 0;
 };
+
+// Below this many particles an engine's small_case_skin applies: about the particles an
+// H100's resident threads hold at the list builders' own switch (0.4 of them: 108k).
+inline constexpr long kSmallCaseParticles = 100000;
 
 inline constexpr EngineEntry kEngines[] = {
     {"list", Backend::kCuda, Engine::kList, 128, 4, true, false, 0.3,
@@ -128,8 +141,13 @@ inline constexpr EngineEntry kEngines[] = {
      "list-lanes4-fusedmin, the collision over a short list of its own", ListBuilder::kRowsWhenFew,
      true, 4, false, true},
     {"list-lanes4-fusedmin-collision-interleaved", Backend::kCuda, Engine::kList, 128, 4, true,
-     true, 0.3, "list-lanes4-fusedmin-collision, the lists interleaved lane by lane",
+     false, 0.3, "list-lanes4-fusedmin-collision, the lists interleaved lane by lane",
      ListBuilder::kRowsWhenFew, true, 4, false, true, true},
+    {"list-lanes4-fusedmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, true,
+     0.3,
+     "list-lanes4-fusedmin-collision-interleaved, the collision found by the density pass's walk "
+     "instead of over a short list",
+     ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
      "list-lanes4-fusedmin-collision-interleaved, its lists always built in place by a thread a "
@@ -147,9 +165,10 @@ inline constexpr EngineEntry kEngines[] = {
 // The backend's engine of that name ("" = its default); throws std::runtime_error
 // naming the engines it has.
 const EngineEntry& find_engine(Backend backend, const std::string& name);
-// The physics a run on that backend and engine uses: the case's, with the engine's bucket
-// skin where the case sets none.
-PhysicsParams physics_for(Backend backend, const SolverOptions& options, PhysicsParams physics);
+// The physics a run of `particles` particles on that backend and engine uses: the case's,
+// with the engine's bucket skin where the case sets none.
+PhysicsParams physics_for(Backend backend, const SolverOptions& options, PhysicsParams physics,
+                          long particles);
 // "list (default), thread, warp, ..." for usage and error texts.
 std::string engine_names(Backend backend);
 

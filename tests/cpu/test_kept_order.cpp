@@ -68,7 +68,7 @@ void expect_kept_buckets_hold_every_pair(const Case& c, double until,
                                          std::initializer_list<Stage> stages) {
   SolverOptions o;
   o.engine = "simd-kept";
-  const PhysicsParams physics = physics_for(Backend::kCpu, o, c.physics);
+  const PhysicsParams physics = physics_for(Backend::kCpu, o, c.physics, long(c.particles.size()));
   Solver s(make_cpu_backend, physics, c.particles, o);
   const auto by_id = [](const ParticleSet& p, const std::vector<Vec3>& a) {
     std::vector<Vec3> out(p.size(), Vec3{});

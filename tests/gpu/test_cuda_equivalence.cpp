@@ -280,7 +280,8 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   c.physics.bucket_skin_given = true;
   for (const char* engine :
        {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision",
-        "list-lanes4-fusedmin-collision-interleaved", "tile"}) {
+        "list-lanes4-fusedmin-collision-interleaved", "list-lanes4-fusedmin-densitycollision",
+        "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;

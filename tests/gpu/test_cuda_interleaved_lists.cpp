@@ -1,4 +1,4 @@
-// The default engine's lists interleaved lane by lane (EngineEntry::list_interleaved,
+// Lists interleaved lane by lane, as the default engine's are (EngineEntry::list_interleaved,
 // list_slot): each lane of a particle walks the same entries in the same order as from the
 // lists laid out row by row, so the runs are the same to the last bit: into the violent
 // phase, with the steps looping on the GPU and from the host, for both schemes (the
@@ -28,7 +28,7 @@ std::unique_ptr<Solver> gpu_solver(const Case& c, const char* engine, bool loop)
 using CudaInterleavedLists = testing::GpuTest;
 
 TEST_F(CudaInterleavedLists, RunsMatchListsByRowsBitForBit) {
-  ASSERT_EQ(std::string(find_engine(Backend::kCuda, "").name), kInterleaved);
+  ASSERT_TRUE(find_engine(Backend::kCuda, "").list_interleaved);
   // dambreak_small and dambreak_2d into the surge against the far wall; the textbook case
   // to its end.
   for (const auto& [name, steps] :

@@ -41,7 +41,7 @@ class GpuListBuild : public ::testing::Test {
 // dambreak cases, the surge against the far wall.
 Case violent_case(const std::string& name, int steps) {
   Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/" + name);
-  c.physics = physics_for(Backend::kCuda, {}, c.physics);
+  c.physics = physics_for(Backend::kCuda, {}, c.physics, long(c.particles.size()));
   c.physics.bucket_skin_given = true;
   auto gpu = make_solver(Backend::kCuda, c, {});
   for (int k = 0; k < steps; ++k) gpu->step();
@@ -164,9 +164,12 @@ void expect_alike_and_brute_force(const Builds& b, const ParticleSet& p, const S
 }
 
 // Every builder in both forms on one state, its lists and, for the builders that write
-// them where the default engine has them (a case with the collision), its short lists.
+// them on an engine that has them (a case with the collision), its short lists.
 void check_builders(const Case& c, const std::string& what) {
-  auto gpu = make_solver(Backend::kCuda, c, {});
+  SolverOptions with_short_list;
+  with_short_list.engine = "list-lanes4-fusedmin-collision-interleaved";
+  ASSERT_TRUE(find_engine(Backend::kCuda, with_short_list.engine).collision_list);
+  auto gpu = make_solver(Backend::kCuda, c, with_short_list);
   Builds all, near;
   for (int builder = 0; builder < kListBuilders; ++builder)
     for (bool compact : {true, false}) {

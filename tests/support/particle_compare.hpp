@@ -34,7 +34,8 @@ inline std::string field_difference(const ParticleSet& a, const ParticleSet& b) 
 // them takes (the engine's bucket skin where the case sets none).
 inline std::unique_ptr<Solver> gpu_solver(const Case& c, const SolverOptions& o) {
   ParticleSet particles = c.particles;
-  return make_solver(Backend::kCuda, physics_for(Backend::kCuda, o, c.physics),
+  return make_solver(Backend::kCuda,
+                     physics_for(Backend::kCuda, o, c.physics, long(c.particles.size())),
                      std::move(particles), o, {});
 }
 
