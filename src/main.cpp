@@ -60,11 +60,10 @@ std::string usage() {
   std::string text = kUsageText;
   text += "\nengines (--engine):\n";
   for (const mps::EngineEntry& e : mps::kEngines) {
-    char line[160];
-    std::snprintf(line, sizeof line, "  %-4s %-12s %s%s\n",
-                  e.backend == mps::Backend::kCuda ? "cuda" : "cpu", e.name, e.summary,
-                  e.is_default ? " (default)" : "");
-    text += line;
+    char head[64];  // the backend and a short name padded, as a column
+    std::snprintf(head, sizeof head, "  %-4s %-12s ",
+                  e.backend == mps::Backend::kCuda ? "cuda" : "cpu", e.name);
+    text += std::string(head) + e.summary + (e.is_default ? " (default)" : "") + "\n";
   }
   return text;
 }
