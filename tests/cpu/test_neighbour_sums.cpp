@@ -12,6 +12,9 @@
 #include "mps/case.hpp"
 #include "mps/solver.hpp"
 #include "neighbour/bucket_grid.hpp"
+#include "physics/lattice.hpp"
+#include "physics/pair_terms.hpp"
+#include "physics/particle_view.hpp"
 #include "support/brute_force.hpp"
 #include "support/random_particles.hpp"
 
@@ -162,6 +165,67 @@ void check_all_stages(const testing::RandomOptions& options, std::uint32_t seed)
   compare(
       "pressure", pressure, at, [&](int k) { return double(s.host_particles().pressure[k]); },
       prm.rho * prm.sound_speed * prm.sound_speed);
+}
+
+// The GPU default's density pass, which finds the collision in the same walk
+// (DensityAndCollisionTerm), summed here over every pair on the host: its number density,
+// pressure and velocity after collision against the double-precision oracles.
+template <class W>
+void check_density_and_collision(const Case& c, const std::string& what) {
+  SCOPED_TRACE(what);
+  ParticleSet p = c.particles;
+  std::vector<Vec3> accel(p.size());
+  ParticleView v = host_view(p);
+  v.accel = accel.data();
+  const DensityAndCollisionTerm<W> term{v, make_stage_constants(c.physics)};
+  for (int i = 0; i < v.n; ++i) {
+    if (!term.applies(i)) continue;
+    const auto self = term.self(i);
+    typename DensityAndCollisionTerm<W>::Acc acc{};
+    for (int j = 0; j < v.n; ++j)
+      if (j != i) term.add(acc, self, term.other(j));
+    term.finish(i, self, acc);
+  }
+  std::vector<int> at(p.size());
+  for (std::size_t k = 0; k < at.size(); ++k) at[k] = int(k);  // ids 0..N-1 in order
+  const std::vector<double> n = testing::oracle_density(c.particles, c.physics);
+  compare(what + ": number density", n, at, [&](int k) { return double(p.number_density[k]); });
+  const testing::OracleConstants k0 = testing::oracle_constants(c.physics);
+  std::vector<double> pressure(n.size());
+  for (std::size_t i = 0; i < n.size(); ++i)  // none of the dummies' own (n: NaN)
+    pressure[i] =
+        n[i] == n[i] ? testing::oracle_pressure(n[i], c.particles.type[i], c.physics, k0) : n[i];
+  compare(
+      what + ": pressure", pressure, at, [&](int k) { return double(p.pressure[k]); },
+      c.physics.rho * c.physics.sound_speed * c.physics.sound_speed);
+  // The velocity after collision, against the oracle's, judged at the field's own scale;
+  // the crowded cluster's close pairs make some collide.
+  long collided = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    collided += p.type[i] == kFluid && norm2(accel[i] - p.velocity[i]) > real(0);
+  EXPECT_GT(collided, 0) << "no pair collided: the collision part would go untested";
+  std::cout << "  " << what << ": " << collided << " fluid particles collided\n";
+  compare(what + ": velocity after collision", testing::oracle_collision(c.particles, c.physics),
+          at, [&](int k) { return to_v3(accel[std::size_t(k)]); });
+}
+
+TEST(NeighbourSums, DensityAndCollisionInOneWalk) {
+  for (int dim : {2, 3})
+    for (Scheme scheme : {Scheme::kPFlow, Scheme::kTextbook}) {
+      testing::RandomOptions o;
+      o.dim = dim;
+      o.scheme = scheme;
+      o.count = dim == 3 ? 3000 : 2000;
+      o.crowded = true;  // close pairs for the collision
+      const std::uint32_t seed = testing::fresh_seed();
+      const Case c = testing::random_case(o, seed);
+      ASSERT_TRUE(c.physics.collision);
+      const std::string what = testing::describe(o, seed);
+      if (scheme == Scheme::kPFlow)
+        check_density_and_collision<PFlowWeights>(c, what);
+      else
+        check_density_and_collision<TextbookWeights>(c, what);
+    }
 }
 
 void check_variants(int dim, Scheme scheme, GradientForm form,
@@ -326,7 +390,9 @@ TEST(NeighbourSums, SortOrdersEachBucketBySlicesAlongX) {
     const double within = (double(p.position[k].x) - double(g.origin_x)) / side - ix;
     EXPECT_NEAR(within, (slice + 0.5) / kSlicesPerBucket, 0.5 / kSlicesPerBucket + 1e-5);
     EXPECT_GE(key, last_key) << "sorted position " << k;
-    if (key == last_key) EXPECT_GT(p.id[k], last_id) << "the sort is not stable at " << k;
+    if (key == last_key) {
+      EXPECT_GT(p.id[k], last_id) << "the sort is not stable at " << k;
+    }
     ++in_slice[std::size_t(slice)];
     last_key = key;
     last_id = p.id[k];
