@@ -357,7 +357,8 @@ void CudaBackend::collision(double, StagePart part) {
               [&] { launch_apply_collision(args(), dt_d_.get()); });
 }
 
-// The collision's velocities, where they were left to a pass that has not run.
+// The collision's velocities, where they were left to a pass that has not run: before
+// the host reads the state (a halo through the host state among them), a sort or a step.
 void CudaBackend::take_collided() {
   const Collided c = std::exchange(collided_, Collided::kApplied);
   if (c == Collided::kToCompute) launch_collision(args());
