@@ -6,14 +6,22 @@ namespace mps::cuda {
 
 namespace {
 
+// The term over the within list where the density pass wrote one (WalksWithin).
+template <class Term>
+void launch_gradient_term(const Term& term, const StageArgs& a, const char* stage) {
+  if (a.within.entries != nullptr)
+    return launch_within_engine(WalksWithin<Term>{term, a.within}, a.g, a.cfg, a.stream, stage);
+  launch_engine(term, a.g, a.cfg, a.stream, stage);
+}
+
 // The term, or the same first taking the collided velocities (ThenCollided).
 template <class Term>
 void launch_gradient_pass(const Term& term, const StageArgs& a, bool then_collided) {
   if (then_collided)
-    launch_list_engine(ThenCollided<Term>{term}, a.g, a.cfg, a.stream,
-                       "pressure gradient, the collided velocities taken");
+    launch_gradient_term(ThenCollided<Term>{term}, a,
+                         "pressure gradient, the collided velocities taken");
   else
-    launch_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
+    launch_gradient_term(term, a, "pressure gradient");
 }
 
 }  // namespace

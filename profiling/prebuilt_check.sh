@@ -165,7 +165,8 @@ if ! skip bench; then
 # the paper's protocol for every engine, each density pass with its share of the search
 # at the full runs' rebuild rates (the time-to-solution logs above)
 shares=()
-for e in list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-collision-interleaved list; do
+for e in list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-densitycollision-within \
+  list-lanes4-fusedmin-collision-interleaved list; do
   log="$OUT/tts/$(basename "$B")_dambreak_output_$e.log"
   [ -f "$log" ] && shares+=(--rebuilds-from "$e=$log")
 done
