@@ -111,7 +111,7 @@ if ! skip tests; then
 fi
 if ! skip tts; then
 mkdir -p "$OUT/tts"
-ENGINES="${ENGINES:-list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-collision-interleaved list}" \
+ENGINES="${ENGINES:-list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-densitycollision-within list}" \
   CASES="${TTS_CASES:-output}" LOGS="$OUT/tts" BUILDS="$B ${TTS_OTHERS:-}" \
   timeout "${TTS_T:-45}" profiling/time_to_solution.sh "${TTS_REPEATS:-1}" > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
@@ -175,7 +175,7 @@ timeout 120 "$B/profiling/mpsflow-bench" cases/dambreak.toml --no-cpu --steps 20
 cat "$OUT/rebuild.md"; el bench
 fi
 if ! skip sanitize; then
-for engine in ${SAN_ENGINES:-list-lanes4-fusedmin-densitycollision list}; do
+for engine in ${SAN_ENGINES:-list-lanes4-fusedmin-densitycollision list-lanes4-fusedmin-densitycollision-within list}; do
   for tool in memcheck racecheck; do
     # racecheck cannot run the step loop's graphs (the process fails under it): host steps.
     host=(); [ $tool = racecheck ] && host=(--host-steps)
