@@ -237,6 +237,7 @@ void CudaBackend::upload_state() {
 }
 
 void CudaBackend::push_host(bool resized) {
+  within_fresh_ = false;  // the host may have moved particles since the density pass
   if (resized) {
     upload_state();
   } else {
