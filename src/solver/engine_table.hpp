@@ -156,7 +156,7 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4-fusedmin-densitycollision-within", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
      "list-lanes4-fusedmin-densitycollision, the gradient walking the neighbours within its "
-     "radius that the density pass listed",
+     "radius that the density pass listed (not yet run on a GPU)",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
