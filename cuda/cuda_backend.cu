@@ -102,7 +102,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.collision_in_density = e.collision_in_density;
   cfg.list_interleaved = e.list_lanes > 1 && e.list_interleaved;
   cfg.within_list = e.within_list;
-  if (cfg.within_list && !(e.list_lanes == 4 && e.list_interleaved && e.list_compact))
+  if (cfg.within_list && !(e.list_lanes == kWithinLanes && e.list_interleaved && e.list_compact))
     throw std::logic_error(std::string("engine ") + e.name +
                            ": the within list needs 4 interleaved lanes and compact entries");
   if (cfg.block_size < 1 || cfg.block_size > 1024)
@@ -132,8 +132,7 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   std::size_t free_bytes = 0, total_bytes = 0;
   MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total_bytes));
   const auto need = [&](int copies) {
-    const std::size_t within =
-        cfg_.within_list ? 4 * kWithinPerLane * sizeof(short) + sizeof(unsigned) : 0;
+    const std::size_t within = cfg_.within_list ? DeviceWithinList::kBytes : 0;
     return device_bytes_needed(host_.size(), grid_.num_buckets(),
                                search_.bytes_per_particle(cfg_) + within, copies);
   };
@@ -202,19 +201,18 @@ void CudaBackend::set_engine(const EngineConfig& cfg) {
 
 void CudaBackend::size_within_list() {
   const std::size_t n = cfg_.within_list ? host_.size() : 0;
-  within_entries_.resize(n * 4 * kWithinPerLane);
+  within_entries_.resize(n * DeviceWithinList::kEntries);
   within_counts_.resize(n);
   within_fresh_ = false;
 }
 
-DeviceWithinList CudaBackend::within_list(StagePart part) const {
+DeviceWithinList CudaBackend::within_list(StagePart part) {
   if (!cfg_.within_list || part != StagePart::kAll || halo_ || !search_.list().compact() ||
       within_counts_.size() != host_.size())
     return {};
   // A hair over the gradient's radius: every pair the gradient adds is listed.
   const real radius = k_.re_gradient * real(1.00001);
-  return {const_cast<short*>(within_entries_.get()), const_cast<unsigned*>(within_counts_.get()),
-          n(), radius * radius};
+  return {within_entries_.get(), within_counts_.get(), n(), radius * radius};
 }
 
 // The host state into the current device arrays; the search sorts before the next step.

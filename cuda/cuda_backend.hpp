@@ -164,7 +164,7 @@ class CudaBackend final : public StepBackend {
   void size_within_list();
   // Where a whole stage may write or walk the within list (the engine has one, no halo,
   // compact entries): its device view; entries nullptr otherwise.
-  DeviceWithinList within_list(StagePart part) const;
+  DeviceWithinList within_list(StagePart part);
   DeviceBuffer<double> dt_d_;
   DeviceBuffer<double> zero_dt_d_;     // the output's density pass advances nothing
   DeviceBuffer<RigidSteps> moving_d_;  // the moving solids' last step (set by move_solids)

@@ -45,13 +45,16 @@ __device__ __forceinline__ int list_neighbour(int i, short stored) {
 // 4k + l)], a 16-bit offset j - i as in the compact list; byte l of counts[i] holds how
 // many, or kWithinOverflow where more than kWithinPerLane (the particle then walks its
 // whole list).
-constexpr int kWithinPerLane = 16;
+constexpr int kWithinLanes = 4, kWithinPerLane = 16;
 constexpr unsigned kWithinOverflow = 255;
 struct DeviceWithinList {
   short* entries = nullptr;
   unsigned* counts = nullptr;
   int pitch = 0;
   real radius2 = 0;  // the gradient's radius squared, and a hair (a superset: same sums)
+  // Its entries and its counts, a particle.
+  static constexpr int kEntries = kWithinLanes * kWithinPerLane;
+  static constexpr std::size_t kBytes = kEntries * sizeof(short) + sizeof(unsigned);
 };
 
 // Runs of buckets along x, each staged by one block (bucket_tiles.cuh): tile k is

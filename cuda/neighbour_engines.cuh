@@ -263,7 +263,7 @@ __device__ __forceinline__ void walk_recording(const Term& t, typename Term::Acc
                                                const typename Term::Self& self, int i,
                                                const short* next, int lane, int n,
                                                std::size_t stride) {
-  constexpr int kLanes = 4;
+  constexpr int kLanes = kWithinLanes;
   const DeviceWithinList& w = t.within;
   const bool fluid = is_fluid(self.type);
   short* out = w.entries + list_slot(w.pitch, kLanes, i, lane);
@@ -284,13 +284,10 @@ __device__ __forceinline__ void walk_recording(const Term& t, typename Term::Acc
 template <int kBatch, class Term>
 __device__ __forceinline__ bool walk_within(const Term& t, typename Term::Acc& acc,
                                             const typename Term::Self& self, int i, int lane) {
-  constexpr int kLanes = 4;
+  constexpr int kLanes = kWithinLanes;
   const DeviceWithinList& w = t.within;
   const unsigned counts = w.counts[i];
-  const unsigned over = kWithinOverflow;
-  if ((counts & 0xffu) == over || ((counts >> 8) & 0xffu) == over ||
-      ((counts >> 16) & 0xffu) == over || (counts >> 24) == over)
-    return false;
+  if (__vcmpeq4(counts, kWithinOverflow * 0x01010101u) != 0) return false;  // a byte overflowed
   const int n = lane + kLanes * int((counts >> (8 * lane)) & 0xffu);
   walk_list<kBatch>(t, acc, self, i, w.entries + list_slot(w.pitch, kLanes, i, lane), lane, n,
                     kLanes, std::size_t(kLanes) * std::size_t(w.pitch));
@@ -324,7 +321,7 @@ __device__ __forceinline__ void lanes_pass(const Term& term, const DeviceBuckets
   const Entry* next = entries + (mine ? list_slot(g.list.pitch, g.list.lanes, i, lane) : 0);
   const std::size_t stride = std::size_t(kLanes) * std::size_t(g.list.pitch);
   // The within lists hold compact entries interleaved by 4 (EngineEntry::within_list).
-  constexpr bool kWithin = kLanes == 4 && std::is_same_v<Entry, short>;
+  constexpr bool kWithin = kLanes == kWithinLanes && std::is_same_v<Entry, short>;
   if constexpr (kWithin && records_within<Term>::value) {
     if (mine) walk_recording<kBatch>(term, acc, self, i, next, lane, n, stride);
   } else if constexpr (kWithin && walks_within<Term>::value) {
@@ -458,11 +455,11 @@ void launch_list_engine(const Term& term, const DeviceBuckets& g, const EngineCo
 template <class Term>
 void launch_within_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
                           cudaStream_t stream, const char* stage) {
-  if (cfg.engine != Engine::kList || cfg.list_lanes != 4 || g.list.count == nullptr)
+  if (cfg.engine != Engine::kList || cfg.list_lanes != kWithinLanes || g.list.count == nullptr)
     throw std::logic_error(std::string(stage) +
                            ": the within list needs the list engine's 4 lanes");
   if (g.num_buckets == 0 || g.num_particles == 0) return;
-  launch_list<4, 4>(term, g, cfg.block_size, stream);
+  launch_list<4, kWithinLanes>(term, g, cfg.block_size, stream);
   MPS_CUDA_LAUNCHED(stage);
 }
 
