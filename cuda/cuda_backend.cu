@@ -102,6 +102,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.collision_in_density = e.collision_in_density;
   cfg.list_interleaved = e.list_lanes > 1 && e.list_interleaved;
   cfg.within_list = e.within_list;
+  cfg.least_pressure_running = e.least_pressure_first && e.least_pressure_running;
   if (cfg.within_list && !(e.list_lanes == kWithinLanes && e.list_interleaved && e.list_compact))
     throw std::logic_error(std::string("engine ") + e.name +
                            ": the within list needs 4 interleaved lanes and compact entries");

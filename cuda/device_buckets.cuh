@@ -122,12 +122,13 @@ struct EngineConfig {
   int list_batch = 4;        // list engine: entries loaded at a time (1, 4 or 8)
   bool list_compact = true;  // list engine: 16-bit offsets where they fit
   ListBuilder list_builder = kDefaultListBuilder;
-  bool least_pressure_first = false;  // see EngineEntry
-  int list_lanes = 1;                 // see EngineEntry
-  bool collision_list = false;        // see EngineEntry
-  bool list_interleaved = false;      // see EngineEntry
-  bool collision_in_density = false;  // see EngineEntry
-  bool within_list = false;           // see EngineEntry
+  bool least_pressure_first = false;    // see EngineEntry
+  int list_lanes = 1;                   // see EngineEntry
+  bool collision_list = false;          // see EngineEntry
+  bool list_interleaved = false;        // see EngineEntry
+  bool collision_in_density = false;    // see EngineEntry
+  bool within_list = false;             // see EngineEntry
+  bool least_pressure_running = false;  // see EngineEntry
 };
 
 // Everything of the configuration that chooses a pass's kernels, in one number (a
@@ -137,7 +138,7 @@ inline int launch_variant(const EngineConfig& cfg) {
          16 * (cfg.list_lanes +
                16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list) +
                      4 * int(cfg.list_interleaved) + 8 * int(cfg.collision_in_density) +
-                     16 * int(cfg.within_list)));
+                     16 * int(cfg.within_list) + 32 * int(cfg.least_pressure_running)));
 }
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:

@@ -109,10 +109,13 @@ __global__ void opt2_kernel(Term term, DeviceBuckets g) {
 __device__ __forceinline__ void shuffle_combine(real& a, int lane_mask) {
   combine(a, __shfl_xor_sync(0xffffffffu, a, lane_mask));
 }
+__device__ __forceinline__ Vec3 shuffled(Vec3 a, int lane_mask) {
+  return {__shfl_xor_sync(0xffffffffu, a.x, lane_mask),
+          __shfl_xor_sync(0xffffffffu, a.y, lane_mask),
+          __shfl_xor_sync(0xffffffffu, a.z, lane_mask)};
+}
 __device__ __forceinline__ void shuffle_combine(Vec3& a, int lane_mask) {
-  combine(a, Vec3{__shfl_xor_sync(0xffffffffu, a.x, lane_mask),
-                  __shfl_xor_sync(0xffffffffu, a.y, lane_mask),
-                  __shfl_xor_sync(0xffffffffu, a.z, lane_mask)});
+  combine(a, shuffled(a, lane_mask));
 }
 __device__ __forceinline__ void shuffle_combine(MinAcc& a, int lane_mask) {
   combine(a, MinAcc{__shfl_xor_sync(0xffffffffu, a.value, lane_mask)});
@@ -129,6 +132,10 @@ __device__ __forceinline__ void shuffle_combine(ShiftAcc& a, int lane_mask) {
 __device__ __forceinline__ void shuffle_combine(SymMat3& a, int lane_mask) {
   shuffle_combine(a.diagonal, lane_mask);
   shuffle_combine(a.off_diagonal, lane_mask);
+}
+__device__ __forceinline__ void shuffle_combine(RunningMinimumAcc& a, int lane_mask) {
+  combine(a, RunningMinimumAcc{shuffled(a.sum, lane_mask), shuffled(a.moment, lane_mask),
+                               __shfl_xor_sync(0xffffffffu, a.least, lane_mask)});
 }
 __device__ __forceinline__ void shuffle_combine(CorrectedGradientAcc& a, int lane_mask) {
   shuffle_combine(a.gradient, lane_mask);

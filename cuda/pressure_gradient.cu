@@ -6,22 +6,27 @@ namespace mps::cuda {
 
 namespace {
 
-// The term over the within list where the density pass wrote one (WalksWithin).
-template <class Term>
+// The term over the within list where the density pass wrote one (WalksWithin); kListOnly:
+// a term only the list engine runs (its kernels alone instantiated).
+template <bool kListOnly, class Term>
 void launch_gradient_term(const Term& term, const StageArgs& a, const char* stage) {
-  if (a.within.entries != nullptr)
-    return launch_within_engine(WalksWithin<Term>{term, a.within}, a.g, a.cfg, a.stream, stage);
-  launch_engine(term, a.g, a.cfg, a.stream, stage);
+  if constexpr (kListOnly) {
+    launch_list_engine(term, a.g, a.cfg, a.stream, stage);
+  } else {
+    if (a.within.entries != nullptr)
+      return launch_within_engine(WalksWithin<Term>{term, a.within}, a.g, a.cfg, a.stream, stage);
+    launch_engine(term, a.g, a.cfg, a.stream, stage);
+  }
 }
 
 // The term, or the same first taking the collided velocities (ThenCollided).
-template <class Term>
+template <bool kListOnly = false, class Term>
 void launch_gradient_pass(const Term& term, const StageArgs& a, bool then_collided) {
   if (then_collided)
-    launch_gradient_term(ThenCollided<Term>{term}, a,
-                         "pressure gradient, the collided velocities taken");
+    launch_gradient_term<kListOnly>(ThenCollided<Term>{term}, a,
+                                    "pressure gradient, the collided velocities taken");
   else
-    launch_gradient_term(term, a, "pressure gradient");
+    launch_gradient_term<kListOnly>(term, a, "pressure gradient");
 }
 
 }  // namespace
@@ -30,8 +35,13 @@ void launch_pressure_gradient(const StageArgs& a, bool then_collided) {
   with_gradient_term(a.scheme, a.gradient_form, a.gradient_correction, a.p, a.k, [&](auto term) {
     using Term = decltype(term);
     if constexpr (Term::kReadsLeastPressure) {
-      if (finds_least_pressure_in_gradient(a.cfg))
+      if (finds_least_pressure_in_gradient(a.cfg)) {
+        using Running = typename running_minimum_of<Term>::type;
+        if constexpr (!std::is_void_v<Running>)
+          if (a.cfg.least_pressure_running)
+            return launch_gradient_pass<true>(Running{term}, a, then_collided);
         return launch_gradient_pass(LeastPressureFirst<Term>{term}, a, then_collided);
+      }
     }
     launch_gradient_pass(term, a, then_collided);
   });

@@ -390,6 +390,64 @@ struct MinimumGradientTerm : PressureTermBase {
   MPS_HD void finish(int i, const Self&, Acc acc) const { p.accel[i] = pressure_accel(acc, k); }
 };
 
+// The minimum form in one walk (EngineEntry::least_pressure_running): sum_j (P_j - m) g r_ij
+// with m the least pressure met so far, moved to each lower m' as it is met by adding
+// (m - m') sum_j g r_ij over the pairs before, and at the end to Phat_i (the particle's own
+// pressure may be lower still). Each pair's part so ends as (P_j - Phat_i) g r_ij made of
+// shares of one sign, none larger than it: the sum is as well conditioned as the two walks'
+// (a fixed reference such as P_i is not, see above). Lanes that walk parts of the list
+// combine by moving both sums to the lower of their two least pressures.
+struct RunningMinimumAcc {
+  Vec3 sum;     // sum_j (P_j - least) g r_ij over the pairs so far
+  Vec3 moment;  // sum_j g r_ij over the same pairs
+  real least = MinAcc{}.value;
+};
+MPS_HD void lower_reference(RunningMinimumAcc& a, real lower) {
+  a.sum += (a.least - lower) * a.moment;  // no pair yet: moment 0, least finite
+  a.least = lower;
+}
+MPS_HD void combine(RunningMinimumAcc& a, RunningMinimumAcc b) {
+  if (b.least < a.least)
+    lower_reference(a, b.least);
+  else
+    lower_reference(b, a.least);
+  a.sum += b.sum;
+  a.moment += b.moment;
+}
+template <class W>
+struct RunningMinimumGradientTerm : MinimumGradientTerm<W> {
+  using Base = MinimumGradientTerm<W>;
+  using Acc = RunningMinimumAcc;
+  using typename Base::Other;
+  using typename Base::Self;
+  static constexpr bool kReadsLeastPressure = false;
+  MPS_HD Self self(int i) const { return {this->p.pos[i], this->p.pressure[i]}; }
+  MPS_HD void add(Acc& acc, const Self& s, const Other& o) const {
+    const Vec3 d = o.r - s.r;
+    const real r2 = norm2(d);
+    // MinPressureTerm's pairs for the least pressure, counts_in_gradient's for the sums
+    if (r2 >= this->k.re_gradient * this->k.re_gradient || !is_pressure_neighbour(o.type, this->k))
+      return;
+    if (o.pressure < acc.least) lower_reference(acc, o.pressure);
+    if (r2 == real(0)) return;
+    const real g = gradient_weight<W>(r2, this->k.re_gradient);
+    acc.sum += ((o.pressure - acc.least) * g) * d;
+    acc.moment += g * d;
+  }
+  MPS_HD void finish(int i, const Self& s, Acc acc) const {
+    if (s.pressure < acc.least) lower_reference(acc, s.pressure);
+    this->p.accel[i] = pressure_accel(acc.sum, this->k);
+  }
+};
+template <class T>
+struct running_minimum_of {  // the one-walk form of a minimum form term (void: none)
+  using type = void;
+};
+template <class W>
+struct running_minimum_of<MinimumGradientTerm<W>> {
+  using type = RunningMinimumGradientTerm<W>;
+};
+
 // The schemes' own forms.
 using PFlowGradientTerm = SumGradientTerm<PFlowWeights>;
 using TextbookGradientTerm = MinimumGradientTerm<TextbookWeights>;

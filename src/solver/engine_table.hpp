@@ -100,6 +100,11 @@ struct EngineEntry {
   // a half of the list's), and the gradient pass's two walks read those instead of the
   // whole list. The sums are the same: a pair past the radius adds nothing.
   bool within_list = false;
+  // List engine with least_pressure_first: the least pressure found by the gradient pass's
+  // one walk, the sum moved to each lower pressure as it is met (RunningMinimumGradientTerm
+  // in src/physics/pair_terms.hpp), instead of by a first walk. The corrected gradient
+  // (physics.gradient_correction = "matrix") still walks twice.
+  bool least_pressure_running = false;
 };
 
 // Below this many particles an engine's small_case_skin applies: about the particles an
@@ -158,6 +163,11 @@ inline constexpr EngineEntry kEngines[] = {
      "list-lanes4-fusedmin-densitycollision, the gradient walking the neighbours within its "
      "radius that the density pass listed (not yet run on a GPU)",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true},
+    {"list-lanes4-runningmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, false,
+     0.3,
+     "list-lanes4-fusedmin-densitycollision, the least pressure found within the gradient's "
+     "one walk (not yet run on a GPU)",
+     ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, false, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
      "list-lanes4-fusedmin-collision-interleaved, its lists always built in place by a thread a "

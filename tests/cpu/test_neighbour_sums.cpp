@@ -228,6 +228,61 @@ TEST(NeighbourSums, DensityAndCollisionInOneWalk) {
     }
 }
 
+// The GPU's one-walk minimum form (RunningMinimumGradientTerm), summed here over every
+// pair on the host as the list engine's 4 lanes do (lane l over every 4th pair, the lanes'
+// sums combined pairwise), in both pair orders: its gradient against the double-precision
+// oracle's two walks (the least pressure first), at the tolerance the two-walk passes meet.
+template <class W>
+void check_running_minimum(const Case& c, const std::string& what, bool reversed) {
+  SCOPED_TRACE(what);
+  ParticleSet p = c.particles;
+  std::vector<Vec3> accel(p.size());
+  ParticleView v = host_view(p);
+  v.accel = accel.data();
+  const RunningMinimumGradientTerm<W> term{{v, make_stage_constants(c.physics)}};
+  constexpr int kLanes = 4;
+  for (int i = 0; i < v.n; ++i) {
+    if (!term.applies(i)) continue;
+    const auto self = term.self(i);
+    RunningMinimumAcc lane[kLanes];
+    for (int m = 0; m < v.n; ++m) {
+      const int j = reversed ? v.n - 1 - m : m;
+      if (j != i) term.add(lane[m % kLanes], self, term.other(j));
+    }
+    for (int step = 1; step < kLanes; step <<= 1)  // the shuffles' butterfly, lane 0's side
+      for (int l = 0; l < kLanes; l += 2 * step) combine(lane[l], lane[l + step]);
+    term.finish(i, self, lane[0]);
+  }
+  std::vector<int> at(p.size());
+  for (std::size_t k = 0; k < at.size(); ++k) at[k] = int(k);  // ids 0..N-1 in order
+  const std::vector<double> pmin = testing::oracle_min_pressure(c.particles, c.physics);
+  compare(what + (reversed ? ": one-walk gradient, pairs reversed" : ": one-walk gradient"),
+          testing::oracle_gradient(c.particles, c.physics, pmin), at,
+          [&](int k) { return to_v3(accel[std::size_t(k)]); });
+}
+
+TEST(NeighbourSums, MinimumGradientInOneWalk) {
+  for (int dim : {2, 3})
+    for (Scheme scheme : {Scheme::kPFlow, Scheme::kTextbook}) {
+      testing::RandomOptions o;
+      o.dim = dim;
+      o.scheme = scheme;
+      o.gradient_form = GradientForm::kMinimum;
+      o.count = dim == 3 ? 3000 : 2000;
+      o.crowded = o.empty_region = o.on_faces = o.at_edge = true;  // close pairs, lone ones
+      const std::uint32_t seed = testing::fresh_seed();
+      const Case c = testing::random_case(o, seed);
+      ASSERT_EQ(c.physics.gradient_form, GradientForm::kMinimum);
+      const std::string what = testing::describe(o, seed);
+      for (bool reversed : {false, true}) {
+        if (scheme == Scheme::kPFlow)
+          check_running_minimum<PFlowWeights>(c, what, reversed);
+        else
+          check_running_minimum<TextbookWeights>(c, what, reversed);
+      }
+    }
+}
+
 void check_variants(int dim, Scheme scheme, GradientForm form,
                     GradientCorrection correction = GradientCorrection::kNone) {
   testing::RandomOptions base;

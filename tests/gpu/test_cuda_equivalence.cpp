@@ -281,7 +281,8 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   for (const char* engine :
        {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision",
         "list-lanes4-fusedmin-collision-interleaved", "list-lanes4-fusedmin-densitycollision",
-        "list-lanes4-fusedmin-densitycollision-within", "tile"}) {
+        "list-lanes4-fusedmin-densitycollision-within", "list-lanes4-runningmin-densitycollision",
+        "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;
