@@ -101,11 +101,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.collision_list = e.collision_list;
   cfg.collision_in_density = e.collision_in_density;
   cfg.list_interleaved = e.list_lanes > 1 && e.list_interleaved;
-  cfg.within_list = e.within_list;
   cfg.least_pressure_running = e.least_pressure_first && e.least_pressure_running;
-  if (cfg.within_list && !(e.list_lanes == kWithinLanes && e.list_interleaved && e.list_compact))
-    throw std::logic_error(std::string("engine ") + e.name +
-                           ": the within list needs 4 interleaved lanes and compact entries");
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
   if ((cfg.engine == Engine::kWarp || cfg.list_lanes > 1) && cfg.block_size % 32 != 0)
@@ -133,9 +129,8 @@ CudaBackend::CudaBackend(const StepContext& context, ParticleSet particles,
   std::size_t free_bytes = 0, total_bytes = 0;
   MPS_CUDA_CHECK(cudaMemGetInfo(&free_bytes, &total_bytes));
   const auto need = [&](int copies) {
-    const std::size_t within = cfg_.within_list ? DeviceWithinList::kBytes : 0;
-    return device_bytes_needed(host_.size(), grid_.num_buckets(),
-                               search_.bytes_per_particle(cfg_) + within, copies);
+    return device_bytes_needed(host_.size(), grid_.num_buckets(), search_.bytes_per_particle(cfg_),
+                               copies);
   };
   // The largest runs: one copy where two would leave less than a tenth free (CUB's scratch,
   // the tiles and the output's staging are not counted above).
@@ -197,23 +192,6 @@ void CudaBackend::set_engine(const EngineConfig& cfg) {
   const bool short_list = cfg_.engine == Engine::kList && cfg_.collision_list && collision_;
   search_.set_collision_distance(short_list ? k_.collision_distance : real(0));
   search_.set_list_lanes(cfg_.list_interleaved ? cfg_.list_lanes : 1);
-  size_within_list();
-}
-
-void CudaBackend::size_within_list() {
-  const std::size_t n = cfg_.within_list ? host_.size() : 0;
-  within_entries_.resize(n * DeviceWithinList::kEntries);
-  within_counts_.resize(n);
-  within_fresh_ = false;
-}
-
-DeviceWithinList CudaBackend::within_list(StagePart part) {
-  if (!cfg_.within_list || part != StagePart::kAll || halo_ || !search_.list().compact() ||
-      within_counts_.size() != host_.size())
-    return {};
-  // A hair over the gradient's radius: every pair the gradient adds is listed.
-  const real radius = k_.re_gradient * real(1.00001);
-  return {within_entries_.get(), within_counts_.get(), n(), radius * radius};
 }
 
 // The host state into the current device arrays; the search sorts before the next step.
@@ -226,7 +204,6 @@ void CudaBackend::upload_state() {
   // Dead between steps, and as wide as the widest field: the in-place gather's scratch.
   static_assert(sizeof(Vec3) >= sizeof(std::int64_t));
   search_.set_gather_scratch(one_copy_ ? accel_d_.get() : nullptr);
-  size_within_list();
   min_pressure_d_.resize(n);
   host_accel_.assign(n, Vec3{});
   host_min_pressure_.assign(n, real(0));
@@ -236,7 +213,6 @@ void CudaBackend::upload_state() {
 }
 
 void CudaBackend::push_host(bool resized) {
-  within_fresh_ = false;  // the host may have moved particles since the density pass
   if (resized) {
     upload_state();
   } else {
@@ -404,11 +380,7 @@ void CudaBackend::density_and_pressure(double dt, StagePart part) {
     with = CollisionInDensity::kTakeVelocities;
     collided_ = Collided::kApplied;
   }
-  StageArgs a = args(part);
-  // The density passes that list as they walk (RecordsWithin): with the collision or none.
-  if (!k_.continuity && with != CollisionInDensity::kTakeVelocities) a.within = within_list(part);
-  within_fresh_ = a.within.entries != nullptr;
-  launch_number_density(a, d_dt, with);
+  launch_number_density(args(part), d_dt, with);
   finish_part(part, DeferredUpdate::kNone, [&] {
     if (k_.continuity) launch_advance_compression(args(), d_dt);
   });
@@ -437,9 +409,7 @@ void CudaBackend::gradient_and_correct(double, StagePart part) {
   else
     take_collided();
   if (!part_now(part, !shifting_)) return;
-  StageArgs a = args(part);
-  if (std::exchange(within_fresh_, false)) a.within = within_list(part);
-  launch_pressure_gradient(a, then_collided);
+  launch_pressure_gradient(args(part), then_collided);
   finish_part(part, DeferredUpdate::kCorrect, [&] {
     launch_correct(args(), dt_d_.get(), grid_.geometry(), search_.reference_positions(),
                    shifting_ ? StepReductions{} : reductions());

@@ -156,15 +156,6 @@ class CudaBackend final : public StepBackend {
   int current_ = 0;
   DeviceBuffer<Vec3> accel_d_;
   DeviceBuffer<real> min_pressure_d_;
-  // The within list (EngineEntry::within_list): sized for the engines that have it; fresh
-  // from this step's density pass until the gradient pass walks it.
-  DeviceBuffer<short> within_entries_;
-  DeviceBuffer<unsigned> within_counts_;
-  bool within_fresh_ = false;
-  void size_within_list();
-  // Where a whole stage may write or walk the within list (the engine has one, no halo,
-  // compact entries): its device view; entries nullptr otherwise.
-  DeviceWithinList within_list(StagePart part);
   DeviceBuffer<double> dt_d_;
   DeviceBuffer<double> zero_dt_d_;     // the output's density pass advances nothing
   DeviceBuffer<RigidSteps> moving_d_;  // the moving solids' last step (set by move_solids)

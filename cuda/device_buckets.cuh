@@ -39,24 +39,6 @@ __device__ __forceinline__ int list_neighbour(int i, short stored) {
   return i + int(stored);
 }
 
-// The neighbours within the gradient's radius of each fluid particle, as the density pass
-// found them at the step's positions (EngineEntry::within_list), for the gradient pass's
-// walks: lane l's k-th (of the 4 lanes of a particle) is entries[list_slot(pitch, 4, i,
-// 4k + l)], a 16-bit offset j - i as in the compact list; byte l of counts[i] holds how
-// many, or kWithinOverflow where more than kWithinPerLane (the particle then walks its
-// whole list).
-constexpr int kWithinLanes = 4, kWithinPerLane = 16;
-constexpr unsigned kWithinOverflow = 255;
-struct DeviceWithinList {
-  short* entries = nullptr;
-  unsigned* counts = nullptr;
-  int pitch = 0;
-  real radius2 = 0;  // the gradient's radius squared, and a hair (a superset: same sums)
-  // Its entries and its counts, a particle.
-  static constexpr int kEntries = kWithinLanes * kWithinPerLane;
-  static constexpr std::size_t kBytes = kEntries * sizeof(short) + sizeof(unsigned);
-};
-
 // Runs of buckets along x, each staged by one block (bucket_tiles.cuh): tile k is
 // {row (y + ny z), first x, end x, 0} for k < *count; at most max_count of them.
 struct DeviceTiles {
@@ -127,7 +109,6 @@ struct EngineConfig {
   bool collision_list = false;          // see EngineEntry
   bool list_interleaved = false;        // see EngineEntry
   bool collision_in_density = false;    // see EngineEntry
-  bool within_list = false;             // see EngineEntry
   bool least_pressure_running = false;  // see EngineEntry
 };
 
@@ -138,7 +119,7 @@ inline int launch_variant(const EngineConfig& cfg) {
          16 * (cfg.list_lanes +
                16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list) +
                      4 * int(cfg.list_interleaved) + 8 * int(cfg.collision_in_density) +
-                     16 * int(cfg.within_list) + 32 * int(cfg.least_pressure_running)));
+                     16 * int(cfg.least_pressure_running)));
 }
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:

@@ -200,17 +200,11 @@ __global__ void thread_kernel(Term term, DeviceBuckets g) {
 // apart by stride (both list kernels).
 // kCount entries from k, their loads in flight together, added in order; kMasked: only
 // those below n (the last, part-filled batch).
-// seen(entry, other) for each entry too, in order (RecordsWithin's listing).
-struct SeesNothing {
-  template <class Entry, class Other>
-  __device__ __forceinline__ void operator()(Entry, const Other&) const {}
-};
-
-template <int kCount, bool kMasked, class Term, class Entry, class Seen = SeesNothing>
+template <int kCount, bool kMasked, class Term, class Entry>
 __device__ __forceinline__ void walk_batch(const Term& t, typename Term::Acc& acc,
                                            const typename Term::Self& self, int i,
                                            const Entry* next, int k, int n, int step,
-                                           std::size_t stride, const Seen& seen = {}) {
+                                           std::size_t stride) {
   const auto in = [&](int b) { return !kMasked || k + b * step < n; };
   Entry e[kCount];
 #pragma unroll
@@ -222,83 +216,17 @@ __device__ __forceinline__ void walk_batch(const Term& t, typename Term::Acc& ac
     if (in(b)) o[b] = t.other(list_neighbour(i, e[b]));
 #pragma unroll
   for (int b = 0; b < kCount; ++b)
-    if (in(b)) {
-      t.add(acc, self, o[b]);
-      seen(e[b], o[b]);
-    }
+    if (in(b)) t.add(acc, self, o[b]);
 }
 
-template <int kBatch, class Term, class Entry, class Seen = SeesNothing>
+template <int kBatch, class Term, class Entry>
 __device__ __forceinline__ void walk_list(const Term& t, typename Term::Acc& acc,
                                           const typename Term::Self& self, int i, const Entry* next,
-                                          int k, int n, int step, std::size_t stride,
-                                          const Seen& seen = {}) {
+                                          int k, int n, int step, std::size_t stride) {
   for (; k + (kBatch - 1) * step < n; k += kBatch * step, next += kBatch * stride)
-    walk_batch<kBatch, false>(t, acc, self, i, next, k, n, step, stride, seen);
+    walk_batch<kBatch, false>(t, acc, self, i, next, k, n, step, stride);
   if constexpr (kBatch > 1)
-    if (k < n) walk_batch<kBatch - 1, true>(t, acc, self, i, next, k, n, step, stride, seen);
-}
-
-// ---- the neighbours within the gradient's radius (EngineEntry::within_list) -------------
-// The density pass's term, listing as it walks (DeviceWithinList).
-template <class Term>
-struct RecordsWithin : Term {
-  DeviceWithinList within;
-};
-// The gradient pass's term, walking those lists; a prepass walks them too.
-template <class Term>
-struct WalksWithin : Term {
-  DeviceWithinList within;
-  template <class T = Term, class = decltype(std::declval<const T&>().prepass())>
-  MPS_HD WalksWithin<decltype(std::declval<const T&>().prepass())> prepass() const {
-    return {Term::prepass(), within};
-  }
-};
-template <class T>
-struct records_within : std::false_type {};
-template <class T>
-struct records_within<RecordsWithin<T>> : std::true_type {};
-template <class T>
-struct walks_within : std::false_type {};
-template <class T>
-struct walks_within<WalksWithin<T>> : std::true_type {};
-
-// Lane `lane`'s walk of the list, and its entries within the radius of a fluid particle
-// into the within list; its count, or kWithinOverflow, into its byte of counts[i].
-template <int kBatch, class Term>
-__device__ __forceinline__ void walk_recording(const Term& t, typename Term::Acc& acc,
-                                               const typename Term::Self& self, int i,
-                                               const short* next, int lane, int n,
-                                               std::size_t stride) {
-  constexpr int kLanes = kWithinLanes;
-  const DeviceWithinList& w = t.within;
-  const bool fluid = is_fluid(self.type);
-  short* out = w.entries + list_slot(w.pitch, kLanes, i, lane);
-  int kept = 0;
-  const auto seen = [&](short e, const auto& o) {
-    if (!fluid || !(norm2(o.r - self.r) < w.radius2)) return;
-    if (kept < kWithinPerLane) out[std::size_t(kept) * kLanes * std::size_t(w.pitch)] = e;
-    ++kept;
-  };
-  walk_list<kBatch>(t, acc, self, i, next, lane, n, kLanes, stride, seen);
-  if (fluid)
-    reinterpret_cast<unsigned char*>(w.counts)[std::size_t(i) * kLanes + std::size_t(lane)] =
-        static_cast<unsigned char>(kept > kWithinPerLane ? kWithinOverflow : unsigned(kept));
-}
-
-// Lane `lane`'s walk of particle i's within list; false where one of its lanes overflowed
-// (the caller walks the whole list).
-template <int kBatch, class Term>
-__device__ __forceinline__ bool walk_within(const Term& t, typename Term::Acc& acc,
-                                            const typename Term::Self& self, int i, int lane) {
-  constexpr int kLanes = kWithinLanes;
-  const DeviceWithinList& w = t.within;
-  const unsigned counts = w.counts[i];
-  if (__vcmpeq4(counts, kWithinOverflow * 0x01010101u) != 0) return false;  // a byte overflowed
-  const int n = lane + kLanes * int((counts >> (8 * lane)) & 0xffu);
-  walk_list<kBatch>(t, acc, self, i, w.entries + list_slot(w.pitch, kLanes, i, lane), lane, n,
-                    kLanes, std::size_t(kLanes) * std::size_t(w.pitch));
-  return true;
+    if (k < n) walk_batch<kBatch - 1, true>(t, acc, self, i, next, k, n, step, stride);
 }
 
 // One lane a particle: the list's interleave is 1 (the engine's lanes).
@@ -326,17 +254,8 @@ __device__ __forceinline__ void lanes_pass(const Term& term, const DeviceBuckets
   if (mine) self = term.self(i);
   typename Term::Acc acc{};
   const Entry* next = entries + (mine ? list_slot(g.list.pitch, g.list.lanes, i, lane) : 0);
-  const std::size_t stride = std::size_t(kLanes) * std::size_t(g.list.pitch);
-  // The within lists hold compact entries interleaved by 4 (EngineEntry::within_list).
-  constexpr bool kWithin = kLanes == kWithinLanes && std::is_same_v<Entry, short>;
-  if constexpr (kWithin && records_within<Term>::value) {
-    if (mine) walk_recording<kBatch>(term, acc, self, i, next, lane, n, stride);
-  } else if constexpr (kWithin && walks_within<Term>::value) {
-    if (mine && !walk_within<kBatch>(term, acc, self, i, lane))
-      walk_list<kBatch>(term, acc, self, i, next, lane, n, kLanes, stride);
-  } else {
-    walk_list<kBatch>(term, acc, self, i, next, lane, n, kLanes, stride);
-  }
+  walk_list<kBatch>(term, acc, self, i, next, lane, n, kLanes,
+                    std::size_t(kLanes) * std::size_t(g.list.pitch));
   for (int m = 1; m < kLanes; m <<= 1) shuffle_combine(acc, m);
   if (mine && lane == 0) term.finish(i, self, acc);
 }
@@ -454,19 +373,6 @@ void launch_list_engine(const Term& term, const DeviceBuckets& g, const EngineCo
   } else {
     launch_list<4, 1>(term, g, block, stream);
   }
-  MPS_CUDA_LAUNCHED(stage);
-}
-
-// A pass that writes or walks the within list (RecordsWithin, WalksWithin): the list
-// engine's 4 lanes alone.
-template <class Term>
-void launch_within_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
-                          cudaStream_t stream, const char* stage) {
-  if (cfg.engine != Engine::kList || cfg.list_lanes != kWithinLanes || g.list.count == nullptr)
-    throw std::logic_error(std::string(stage) +
-                           ": the within list needs the list engine's 4 lanes");
-  if (g.num_buckets == 0 || g.num_particles == 0) return;
-  launch_list<4, kWithinLanes>(term, g, cfg.block_size, stream);
   MPS_CUDA_LAUNCHED(stage);
 }
 

@@ -13,9 +13,6 @@ namespace {
 
 template <class W>
 void launch_density_pass(const StageArgs& a, const double* d_dt, CollisionInDensity collision) {
-  if (a.within.entries != nullptr &&
-      (a.k.continuity || collision == CollisionInDensity::kTakeVelocities))
-    throw std::logic_error("number density: this pass lists no neighbours within a radius");
   if (a.k.continuity) {
     if (collision != CollisionInDensity::kNone)
       throw std::logic_error("the continuity density reads the velocities");
@@ -25,19 +22,11 @@ void launch_density_pass(const StageArgs& a, const double* d_dt, CollisionInDens
   const NumberDensityTerm<W> term{a.p, a.k};
   switch (collision) {
     case CollisionInDensity::kNone:
-      if (a.within.entries != nullptr)
-        return launch_within_engine(
-            RecordsWithin<NumberDensityTerm<W>>{term, a.within}, a.g, a.cfg, a.stream,
-            "number density, the neighbours within the gradient's radius listed");
       return launch_engine(term, a.g, a.cfg, a.stream, "number density");
     case CollisionInDensity::kTakeVelocities:
       return launch_list_engine(ThenCollided<NumberDensityTerm<W>>{term}, a.g, a.cfg, a.stream,
                                 "number density, the collided velocities taken");
     case CollisionInDensity::kCompute:
-      if (a.within.entries != nullptr)
-        return launch_within_engine(
-            RecordsWithin<DensityAndCollisionTerm<W>>{{a.p, a.k}, a.within}, a.g, a.cfg, a.stream,
-            "number density and collision, the neighbours within the gradient's radius listed");
       return launch_list_engine(DensityAndCollisionTerm<W>{a.p, a.k}, a.g, a.cfg, a.stream,
                                 "number density and collision");
   }

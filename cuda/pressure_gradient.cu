@@ -6,27 +6,17 @@ namespace mps::cuda {
 
 namespace {
 
-// The term over the within list where the density pass wrote one (WalksWithin); kListOnly:
-// a term only the list engine runs (its kernels alone instantiated).
-template <bool kListOnly, class Term>
-void launch_gradient_term(const Term& term, const StageArgs& a, const char* stage) {
-  if constexpr (kListOnly) {
-    launch_list_engine(term, a.g, a.cfg, a.stream, stage);
-  } else {
-    if (a.within.entries != nullptr)
-      return launch_within_engine(WalksWithin<Term>{term, a.within}, a.g, a.cfg, a.stream, stage);
-    launch_engine(term, a.g, a.cfg, a.stream, stage);
-  }
-}
-
-// The term, or the same first taking the collided velocities (ThenCollided).
+// The term, or the same first taking the collided velocities (ThenCollided, a list engine's
+// stage); kListOnly: a term only the list engine runs (its kernels alone instantiated).
 template <bool kListOnly = false, class Term>
 void launch_gradient_pass(const Term& term, const StageArgs& a, bool then_collided) {
   if (then_collided)
-    launch_gradient_term<kListOnly>(ThenCollided<Term>{term}, a,
-                                    "pressure gradient, the collided velocities taken");
+    launch_list_engine(ThenCollided<Term>{term}, a.g, a.cfg, a.stream,
+                       "pressure gradient, the collided velocities taken");
+  else if constexpr (kListOnly)
+    launch_list_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
   else
-    launch_gradient_term<kListOnly>(term, a, "pressure gradient");
+    launch_engine(term, a.g, a.cfg, a.stream, "pressure gradient");
 }
 
 }  // namespace

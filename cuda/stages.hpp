@@ -23,9 +23,6 @@ struct StageArgs {
   GradientForm gradient_form = GradientForm::kSum;
   GradientCorrection gradient_correction = GradientCorrection::kNone;
   cudaStream_t stream = nullptr;
-  // The within list (EngineEntry::within_list) to write in the density pass or to walk in
-  // the gradient pass; entries nullptr: neither.
-  DeviceWithinList within;
 };
 
 // Neighbour passes: raw results in accel / number_density + pressure / min_pressure.

@@ -95,11 +95,6 @@ struct EngineEntry {
   // (19k) took 0.0627 ms a step at 0.4 against 0.0740 at 0.3 (473 rebuilds against 787),
   // the dam break (225k) is fastest at 0.25-0.3 (H100, profiling/RESULTS.md).
   double small_case_skin = 0;
-  // List engine (4 lanes, compact entries): the density pass also lists, at this step's
-  // positions, each fluid particle's neighbours within the gradient's radius (a fifth to
-  // a half of the list's), and the gradient pass's two walks read those instead of the
-  // whole list. The sums are the same: a pair past the radius adds nothing.
-  bool within_list = false;
   // List engine with least_pressure_first: the least pressure found by the gradient pass's
   // one walk, the sum moved to each lower pressure as it is met (RunningMinimumGradientTerm
   // in src/physics/pair_terms.hpp), instead of by a first walk. The corrected gradient
@@ -158,16 +153,11 @@ inline constexpr EngineEntry kEngines[] = {
      "list-lanes4-fusedmin-collision-interleaved, the collision found by the density pass's walk "
      "instead of over a short list",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4},
-    {"list-lanes4-fusedmin-densitycollision-within", Backend::kCuda, Engine::kList, 128, 4, true,
-     false, 0.3,
-     "list-lanes4-fusedmin-densitycollision, the gradient walking the neighbours within its "
-     "radius that the density pass listed (not yet run on a GPU)",
-     ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true},
     {"list-lanes4-runningmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, false,
      0.3,
      "list-lanes4-fusedmin-densitycollision, the least pressure found within the gradient's "
      "one walk (not yet run on a GPU)",
-     ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, false, true},
+     ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
      "list-lanes4-fusedmin-collision-interleaved, its lists always built in place by a thread a "

@@ -281,8 +281,7 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   for (const char* engine :
        {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision",
         "list-lanes4-fusedmin-collision-interleaved", "list-lanes4-fusedmin-densitycollision",
-        "list-lanes4-fusedmin-densitycollision-within", "list-lanes4-runningmin-densitycollision",
-        "tile"}) {
+        "list-lanes4-runningmin-densitycollision", "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;
@@ -307,40 +306,6 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
 // The accuracy options on the GPU (the same terms as the CPU's): extrapolated wall and
 // dummy pressures after the density pass and the smoothed output pressure, on the 2D
 // hydrostatic tank after 100 steps, against the CPU on the same state.
-// The gradient over the density pass's lists of the neighbours within its radius adds
-// the same pairs in the same order as over the whole list (a pair past the radius adds
-// nothing): the two engines step alike to the last bit, into the violent phase, over
-// many sorts.
-TEST_F(CudaTest, WithinListEngineStepsAsItsBaseToTheLastBit) {
-  Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak_small.toml");
-  ASSERT_TRUE(
-      find_engine(Backend::kCuda, "list-lanes4-fusedmin-densitycollision-within").within_list);
-  SolverOptions base, within;
-  base.engine = "list-lanes4-fusedmin-densitycollision";
-  within.engine = "list-lanes4-fusedmin-densitycollision-within";
-  auto a = make_solver(Backend::kCuda, c, base);
-  auto b = make_solver(Backend::kCuda, c, within);
-  const int steps = 2500;  // t = 0.33 s: the surge has hit the far wall
-  for (int k = 0; k < steps; ++k) {
-    a->step();
-    b->step();
-  }
-  const ParticleSet& pa = a->host_particles();
-  const ParticleSet& pb = b->host_particles();
-  ASSERT_EQ(pa.size(), pb.size());
-  long differ = 0;
-  for (std::size_t i = 0; i < pa.size(); ++i) {
-    const auto equal = [](Vec3 u, Vec3 v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
-    const bool same = pa.id[i] == pb.id[i] && equal(pa.position[i], pb.position[i]) &&
-                      equal(pa.velocity[i], pb.velocity[i]) && pa.pressure[i] == pb.pressure[i];
-    if (!same) ++differ;
-  }
-  EXPECT_EQ(differ, 0) << "particles that differ after " << steps << " steps";
-  EXPECT_EQ(bench::gpu_sort_count(*a), bench::gpu_sort_count(*b));
-  std::cout << "  " << steps << " steps, t = " << b->time() << " s, " << bench::gpu_sort_count(*b)
-            << " sorts: " << differ << " particles differ\n";
-}
-
 TEST_F(CudaTest, PressureOptionsMatchCpu) {
   Case c = load_case(std::string(MPS_SOURCE_DIR) + "/validation/cases/hydrostatic_2d.toml",
                      {"physics.wall_pressure=\"extrapolated\"", "output.pressure=\"smoothed\""});
