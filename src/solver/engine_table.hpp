@@ -98,7 +98,9 @@ struct EngineEntry {
   // List engine with least_pressure_first: the least pressure found by the gradient pass's
   // one walk, the sum moved to each lower pressure as it is met (RunningMinimumGradientTerm
   // in src/physics/pair_terms.hpp), instead of by a first walk. The corrected gradient
-  // (physics.gradient_correction = "matrix") still walks twice.
+  // (physics.gradient_correction = "matrix") still walks twice. The default,
+  // list-lanes4-runningmin-densitycollision, has it: the full dam break's mean step 0.1568 ms
+  // against 0.1683 ms for list-lanes4-fusedmin-densitycollision (H200, twenty-third session).
   bool least_pressure_running = false;
 };
 
@@ -148,15 +150,15 @@ inline constexpr EngineEntry kEngines[] = {
     {"list-lanes4-fusedmin-collision-interleaved", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3, "list-lanes4-fusedmin-collision, the lists interleaved lane by lane",
      ListBuilder::kRowsWhenFew, true, 4, false, true, true},
-    {"list-lanes4-fusedmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, true,
+    {"list-lanes4-fusedmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, false,
      0.3,
      "list-lanes4-fusedmin-collision-interleaved, the collision found by the density pass's walk "
      "instead of over a short list",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4},
-    {"list-lanes4-runningmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, false,
+    {"list-lanes4-runningmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, true,
      0.3,
      "list-lanes4-fusedmin-densitycollision, the least pressure found within the gradient's "
-     "one walk (not yet run on a GPU)",
+     "one walk",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
