@@ -209,23 +209,32 @@ void check_density_and_collision(const Case& c, const std::string& what) {
           at, [&](int k) { return to_v3(accel[std::size_t(k)]); });
 }
 
-TEST(NeighbourSums, DensityAndCollisionInOneWalk) {
+// check(weights, case, label) on a fresh random set of options o in 2D and 3D, for each
+// scheme with its weights.
+template <class Check>
+void for_each_dim_and_scheme(testing::RandomOptions o, const Check& check) {
   for (int dim : {2, 3})
     for (Scheme scheme : {Scheme::kPFlow, Scheme::kTextbook}) {
-      testing::RandomOptions o;
       o.dim = dim;
       o.scheme = scheme;
       o.count = dim == 3 ? 3000 : 2000;
-      o.crowded = true;  // close pairs for the collision
       const std::uint32_t seed = testing::fresh_seed();
       const Case c = testing::random_case(o, seed);
-      ASSERT_TRUE(c.physics.collision);
       const std::string what = testing::describe(o, seed);
       if (scheme == Scheme::kPFlow)
-        check_density_and_collision<PFlowWeights>(c, what);
+        check(PFlowWeights{}, c, what);
       else
-        check_density_and_collision<TextbookWeights>(c, what);
+        check(TextbookWeights{}, c, what);
     }
+}
+
+TEST(NeighbourSums, DensityAndCollisionInOneWalk) {
+  testing::RandomOptions o;
+  o.crowded = true;  // close pairs for the collision
+  for_each_dim_and_scheme(o, [](auto weights, const Case& c, const std::string& what) {
+    ASSERT_TRUE(c.physics.collision);
+    check_density_and_collision<decltype(weights)>(c, what);
+  });
 }
 
 // The GPU's one-walk minimum form (RunningMinimumGradientTerm), summed here over every
@@ -262,25 +271,13 @@ void check_running_minimum(const Case& c, const std::string& what, bool reversed
 }
 
 TEST(NeighbourSums, MinimumGradientInOneWalk) {
-  for (int dim : {2, 3})
-    for (Scheme scheme : {Scheme::kPFlow, Scheme::kTextbook}) {
-      testing::RandomOptions o;
-      o.dim = dim;
-      o.scheme = scheme;
-      o.gradient_form = GradientForm::kMinimum;
-      o.count = dim == 3 ? 3000 : 2000;
-      o.crowded = o.empty_region = o.on_faces = o.at_edge = true;  // close pairs, lone ones
-      const std::uint32_t seed = testing::fresh_seed();
-      const Case c = testing::random_case(o, seed);
-      ASSERT_EQ(c.physics.gradient_form, GradientForm::kMinimum);
-      const std::string what = testing::describe(o, seed);
-      for (bool reversed : {false, true}) {
-        if (scheme == Scheme::kPFlow)
-          check_running_minimum<PFlowWeights>(c, what, reversed);
-        else
-          check_running_minimum<TextbookWeights>(c, what, reversed);
-      }
-    }
+  testing::RandomOptions o;
+  o.gradient_form = GradientForm::kMinimum;
+  o.crowded = o.empty_region = o.on_faces = o.at_edge = true;  // close pairs, lone ones
+  for_each_dim_and_scheme(o, [](auto weights, const Case& c, const std::string& what) {
+    ASSERT_EQ(c.physics.gradient_form, GradientForm::kMinimum);
+    for (bool reversed : {false, true}) check_running_minimum<decltype(weights)>(c, what, reversed);
+  });
 }
 
 void check_variants(int dim, Scheme scheme, GradientForm form,
