@@ -421,6 +421,7 @@ struct RunResult {
   long steps = 0, now_at = 0;
   double time = 0, wall = 0, exchange = 0, exchange_bytes = 0;
   double inputs = 0, setup = 0;  // [s] from the start: the case and particles read, the solver made
+  double solver = 0;  // [s] making the solver (on the GPU: its context, memory and upload)
   StepTimes times;
   std::string outcome, exits;
   std::array<double, kNumStages> stage_seconds{};
@@ -432,7 +433,8 @@ void write_log_result(const fs::path& out, const RunResult& r, int ranks) {
   std::ofstream log(out / "run.log", std::ios::app);
   log << "outcome   " << r.outcome << "\nsteps     " << r.steps << " (now at step " << r.now_at
       << ")\ntime      " << r.time << " s\nsetup     " << r.setup << " s (" << r.inputs
-      << " s to read the case and make or read its particles)\nwall      " << r.wall << " s, "
+      << " s to read the case and make or read its particles, " << r.solver
+      << " s to start the solver)\nwall      " << r.wall << " s, "
       << double(r.steps) / std::max(r.wall, 1e-9) << " steps/s\ndomain    " << r.exits
       << "\nstep      " << r.times.describe() << " (wall clock, rank 0; output excluded)"
       << "\nrebuilds  " << r.times.rebuilds << " sorts by bucket with neighbour rebuilds ("
@@ -923,12 +925,14 @@ int run_case(const RunOptions& opt, World& w) {
     start = {in.state.time, in.state.step, restart_dt(c.physics, in.state.dt), {}};
     if (w.size() == 1) start.last_sort_positions = std::move(in.state.last_sort_positions);
   }
+  const auto solver_start = Clock::now();
   if (!agree(w, attempt([&] {
                part = w.partition(c.physics, c.run, in.particles);
                solver = make_solver(backend, c.physics, part->local_particles(in.particles),
                                     opt.solver, start);
              })))
     return 2;
+  const double solver_seconds = seconds_since(solver_start);
   Solver& s = *solver;
   part->attach(s);
   std::shared_ptr<const FileShare> share;
@@ -951,6 +955,7 @@ int run_case(const RunOptions& opt, World& w) {
 
   RunResult r;
   r.inputs = inputs_seconds;
+  r.solver = solver_seconds;
   r.setup = seconds_since(run_start);
   const long first_step = s.step_count();
   const auto t0 = Clock::now();
