@@ -55,20 +55,25 @@ std::string cuda_device_uuid() {
 namespace {
 
 // Under mpirun each rank takes the GPU of its node-local rank (round robin, so several
-// ranks share a GPU when there are fewer GPUs than ranks).
+// ranks share a GPU when there are fewer GPUs than ranks). The current device is the
+// calling thread's: each thread that uses the GPU selects it.
 void select_device_for_rank() {
+  if (cuda_device_count() == 0)
+    throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
   const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_RANK");
-  const int devices = cuda_device_count();
-  if (local == nullptr || devices == 0) return;
-  MPS_CUDA_CHECK(cudaSetDevice(std::atoi(local) % devices));
+  if (local == nullptr) return;
+  MPS_CUDA_CHECK(cudaSetDevice(std::atoi(local) % cuda_device_count()));
 }
 
 }  // namespace
 
+void start_cuda_device() {
+  select_device_for_rank();
+  MPS_CUDA_CHECK(cudaFree(nullptr));  // makes the device's primary context
+}
+
 std::unique_ptr<StepBackend> make_cuda_backend(const StepContext& context, ParticleSet particles,
                                                const SolverOptions& options) {
-  if (cuda_device_count() == 0)
-    throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
   select_device_for_rank();
   return std::make_unique<cuda::CudaBackend>(context, std::move(particles), options);
 }

@@ -19,6 +19,9 @@ std::string cuda_device_description() {
 std::string cuda_device_uuid() {
   return "";
 }
+void start_cuda_device() {
+  throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");
+}
 std::unique_ptr<StepBackend> make_cuda_backend(const StepContext&, ParticleSet,
                                                const SolverOptions&) {
   throw std::runtime_error("this build of mpsflow has no CUDA backend (nvcc was not found)");

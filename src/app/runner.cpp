@@ -907,6 +907,9 @@ int run_case(const RunOptions& opt, World& w) {
   const auto run_start = Clock::now();
   Inputs in;
   const Backend backend = resolve_backend(opt.backend);
+  // The GPU's start-up (its context) goes on while the case and its particles are read.
+  std::future<void> device_start;
+  if (backend == Backend::kCuda) device_start = std::async(std::launch::async, start_cuda_device);
   if (!agree(w, attempt([&] {
                in = load_inputs(opt, backend);
                in.c.physics =
@@ -927,6 +930,7 @@ int run_case(const RunOptions& opt, World& w) {
   }
   const auto solver_start = Clock::now();
   if (!agree(w, attempt([&] {
+               if (device_start.valid()) device_start.get();
                part = w.partition(c.physics, c.run, in.particles);
                solver = make_solver(backend, c.physics, part->local_particles(in.particles),
                                     opt.solver, start);
