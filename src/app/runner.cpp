@@ -928,11 +928,16 @@ int run_case(const RunOptions& opt, World& w) {
     start = {in.state.time, in.state.step, restart_dt(c.physics, in.state.dt), {}};
     if (w.size() == 1) start.last_sort_positions = std::move(in.state.last_sort_positions);
   }
+  const ParticleTally tally(in.particles);
+  // Rank 0 keeps a restart's state (a fault's fallback until the first snapshot); otherwise
+  // the particles move into this rank's share instead of being copied.
+  const bool keeps_particles = in.restart && w.root();
   const auto solver_start = Clock::now();
   if (!agree(w, attempt([&] {
                if (device_start.valid()) device_start.get();
                part = w.partition(c.physics, c.run, in.particles);
-               solver = make_solver(backend, c.physics, part->local_particles(in.particles),
+               ParticleSet all = keeps_particles ? in.particles : std::move(in.particles);
+               solver = make_solver(backend, c.physics, part->local_particles(std::move(all)),
                                     opt.solver, start);
              })))
     return 2;
@@ -944,8 +949,7 @@ int run_case(const RunOptions& opt, World& w) {
                if (c.run.parallel_hdf5) share = w.file_share();
              })))
     return 2;
-  const std::string head = run_summary(c, in.particles, s) +
-                           ranks_text(w, c.run, part->describe(s)) +
+  const std::string head = run_summary(c, tally, s) + ranks_text(w, c.run, part->describe(s)) +
                            output_path_text(w, share != nullptr) + "backend   " + s.backend_name() +
                            "\n" + stepping_text(backend, s) + gpu_sharing_text(backend);
   if (w.root()) {
@@ -1019,7 +1023,7 @@ std::string shifting_summary(const PhysicsParams& p) {
 
 }  // namespace
 
-std::string run_summary(const Case& c, const ParticleSet& p, const Solver& s) {
+std::string run_summary(const Case& c, const ParticleTally& p, const Solver& s) {
   const StageConstants& k = s.constants();
   std::ostringstream o;
   o << "case      " << c.name << " (" << c.source_path << "), " << c.physics.dim << "D, scheme "
@@ -1027,8 +1031,8 @@ std::string run_summary(const Case& c, const ParticleSet& p, const Solver& s) {
     << (c.physics.gradient_correction == GradientCorrection::kMatrix ? " (matrix-corrected)" : "")
     << (c.physics.collision ? ", collision" : "") << ", wall pressure "
     << to_string(c.physics.wall_pressure) << shifting_summary(c.physics) << "\n"
-    << "particles " << p.size() << ": " << p.count(kFluid) << " fluid, " << p.count(kWall)
-    << " wall, " << p.count(kDummy) << " dummy\n"
+    << "particles " << p.all << ": " << p.fluid << " fluid, " << p.wall << " wall, " << p.dummy
+    << " dummy\n"
     << "buckets   " << s.grid().describe() << " (skin " << c.physics.bucket_skin
     << (c.physics.bucket_skin_given ? "" : ", the engine's default") << ")\n"
     << "radii     density " << k.re_density << " m, gradient " << k.re_gradient << " m, laplacian "

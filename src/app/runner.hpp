@@ -29,9 +29,16 @@ struct RunOptions {
 
 class World;
 
-// The start-up summary: particles (all of the run's) by type, buckets, radii, n0,
-// lambda0, c, dt.
-std::string run_summary(const Case& c, const ParticleSet& particles, const Solver& s);
+// How many particles a run has, of each type: all of the run's, counted before they move
+// into the ranks' solvers.
+struct ParticleTally {
+  std::size_t all = 0, fluid = 0, wall = 0, dummy = 0;
+  explicit ParticleTally(const ParticleSet& p)
+      : all(p.size()), fluid(p.count(kFluid)), wall(p.count(kWall)), dummy(p.count(kDummy)) {}
+};
+
+// The start-up summary: particles by type, buckets, radii, n0, lambda0, c, dt.
+std::string run_summary(const Case& c, const ParticleTally& particles, const Solver& s);
 
 // Runs a case (or continues a checkpoint) to its end over the ranks of `world`, one
 // rank or many alike; returns the process exit code (0 success), the same on every

@@ -18,7 +18,7 @@ class Partition {
  public:
   virtual ~Partition() = default;
   // The particles of this rank, out of all of them (every rank holds the whole set).
-  virtual ParticleSet local_particles(const ParticleSet& all) = 0;
+  virtual ParticleSet local_particles(ParticleSet all) = 0;
   // Collective: makes the solver of this rank part of the whole (hooks, a common dt).
   virtual void attach(Solver& solver) = 0;
   // Collective, between steps: what the next step needs that is not done inside it
@@ -66,7 +66,7 @@ class World {
 // One rank: every particle, no exchange.
 class WholePartition final : public Partition {
  public:
-  ParticleSet local_particles(const ParticleSet& all) override { return all; }
+  ParticleSet local_particles(ParticleSet all) override { return all; }
   void attach(Solver&) override {}
   std::string between_steps(Solver&) override { return ""; }
   const ParticleSet& owned_output(Solver& solver) override {

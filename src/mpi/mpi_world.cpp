@@ -34,7 +34,7 @@ class BoxPartition final : public Partition {
   }
   // In id order whatever the order of `all`: a restart from a checkpoint written in
   // parallel (rank blocks) starts as one from a gathered checkpoint (sorted by id).
-  ParticleSet local_particles(const ParticleSet& all) override {
+  ParticleSet local_particles(ParticleSet all) override {
     MPI_Comm_rank(comm_, &rank_);
     ParticleSet mine = slab_particles(all, d_, grid_.geometry(), rank_);
     mine.sort_by_id();
