@@ -107,6 +107,7 @@ EngineConfig engine_config(const SolverOptions& o) {
   cfg.collision_in_density = e.collision_in_density;
   cfg.list_interleaved = e.list_lanes > 1 && e.list_interleaved;
   cfg.least_pressure_running = e.least_pressure_first && e.least_pressure_running;
+  cfg.fluid_index = e.engine == Engine::kList && e.fluid_index;
   if (cfg.block_size < 1 || cfg.block_size > 1024)
     throw std::runtime_error("--block-size must be between 1 and 1024");
   if ((cfg.engine == Engine::kWarp || cfg.list_lanes > 1) && cfg.block_size % 32 != 0)
@@ -197,6 +198,7 @@ void CudaBackend::set_engine(const EngineConfig& cfg) {
   const bool short_list = cfg_.engine == Engine::kList && cfg_.collision_list && collision_;
   search_.set_collision_distance(short_list ? k_.collision_distance : real(0));
   search_.set_list_lanes(cfg_.list_interleaved ? cfg_.list_lanes : 1);
+  search_.set_fluid_index(cfg_.fluid_index);
 }
 
 // The host state into the current device arrays; the search sorts before the next step.

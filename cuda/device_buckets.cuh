@@ -30,6 +30,11 @@ struct DeviceList {
   const short* offset = nullptr;
   int pitch = 0;
   int lanes = 1;  // the interleave (EngineEntry::list_interleaved: the engine's lanes)
+  // The fluid particles' numbers in order, *fluid_count of them, found with the list: a
+  // pass over the fluid alone walks these, so that no lane idles on a wall or a dummy
+  // (nullptr: every particle's lanes launch).
+  const int* fluid = nullptr;
+  const int* fluid_count = nullptr;
 };
 
 __device__ __forceinline__ int list_neighbour(int, int stored) {
@@ -110,6 +115,7 @@ struct EngineConfig {
   bool list_interleaved = false;        // see EngineEntry
   bool collision_in_density = false;    // see EngineEntry
   bool least_pressure_running = false;  // see EngineEntry
+  bool fluid_index = false;             // see EngineEntry
 };
 
 // Everything of the configuration that chooses a pass's kernels, in one number (a
@@ -119,7 +125,7 @@ inline int launch_variant(const EngineConfig& cfg) {
          16 * (cfg.list_lanes +
                16 * (int(cfg.least_pressure_first) + 2 * int(cfg.collision_list) +
                      4 * int(cfg.list_interleaved) + 8 * int(cfg.collision_in_density) +
-                     16 * int(cfg.least_pressure_running)));
+                     16 * int(cfg.least_pressure_running) + 32 * int(cfg.fluid_index)));
 }
 
 // Where the minimum form finds the least pressure in a first walk of the gradient pass:

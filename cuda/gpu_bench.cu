@@ -123,6 +123,10 @@ void set_gpu_list_capacity(Solver& solver, int capacity) {
   cuda_backend_of(solver).search().list().set_capacity(capacity);
 }
 
+bool gpu_fluid_indexed(Solver& solver) {
+  return cuda_backend_of(solver).search().list().view().fluid != nullptr;
+}
+
 namespace {
 
 // Mean milliseconds of fn on the stream over reps calls enqueued back to back (after two

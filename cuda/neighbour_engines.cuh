@@ -160,6 +160,13 @@ template <class Term>
 struct LeastPressureFirst : Term {
   MPS_HD MinPressureTerm prepass() const { return {this->p, this->k}; }
 };
+// Whether a term applies to the fluid alone (kFluidOnly), so that a list pass may walk the
+// fluid's numbers (DeviceList::fluid) instead of every particle.
+template <class T, class = void>
+struct fluid_only : std::false_type {};
+template <class T>
+struct fluid_only<T, std::void_t<decltype(T::kFluidOnly)>> : std::bool_constant<T::kFluidOnly> {};
+
 template <class T, class = void>
 struct has_prepass : std::false_type {};
 template <class T>
@@ -266,7 +273,10 @@ template <int kBatch, int kLanes, class Entry, class Term>
 __global__ void list_lanes_kernel(Term term, DeviceBuckets g, const Entry* entries) {
   static_assert(kLanes > 1 && 32 % kLanes == 0, "a particle's lanes lie within one warp");
   const int t = int(blockIdx.x * blockDim.x + threadIdx.x);
-  const int i = t / kLanes, lane = t % kLanes;
+  const int lane = t % kLanes;
+  int i = t / kLanes;
+  if constexpr (fluid_only<Term>::value)
+    if (g.list.fluid != nullptr) i = i < *g.list.fluid_count ? g.list.fluid[i] : g.num_particles;
   const bool mine = i < g.num_particles && g.subset.includes(i) && term.applies(i);
   if constexpr (has_prepass<Term>::value) {
     lanes_pass<kBatch, kLanes>(term.prepass(), g, entries, i, lane, mine);

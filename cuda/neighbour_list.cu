@@ -1,5 +1,8 @@
 #include "neighbour_list.hpp"
 
+#include <thrust/iterator/counting_iterator.h>
+
+#include <cub/device/device_select.cuh>
 #include <stdexcept>
 
 #include "bucket_rows.cuh"
@@ -457,7 +460,38 @@ DeviceList NeighbourList::Entries::view(bool compact, int pitch, int lanes) cons
 }
 
 DeviceList NeighbourList::view() const {
-  return list_.view(compact_, pitch_, lanes_);
+  DeviceList v = list_.view(compact_, pitch_, lanes_);
+  if (fluid_.count.size() != 0) {
+    v.fluid = fluid_.number.get();
+    v.fluid_count = fluid_.count.get();
+  }
+  return v;
+}
+
+namespace {
+// The type rides in pos4's w, which the list build reads anyway.
+struct IsFluidParticle {
+  const Vec4* pos4;
+  __device__ bool operator()(int i) const { return is_fluid(static_cast<std::int8_t>(pos4[i].w)); }
+};
+}  // namespace
+
+void NeighbourList::FluidIndex::resize(int n) {
+  number.resize(std::size_t(n));
+  count.resize(n > 0 ? 1 : 0);
+  std::size_t bytes = 0;
+  if (n > 0)
+    MPS_CUDA_CHECK(cub::DeviceSelect::If(nullptr, bytes, thrust::counting_iterator<int>(0),
+                                         number.get(), count.get(), n, IsFluidParticle{nullptr}));
+  scratch.resize(bytes);
+}
+
+void NeighbourList::FluidIndex::launch(const ParticleView& p, cudaStream_t stream) {
+  if (count.size() == 0) return;
+  std::size_t bytes = scratch.size();
+  MPS_CUDA_CHECK(cub::DeviceSelect::If(scratch.get(), bytes, thrust::counting_iterator<int>(0),
+                                       number.get(), count.get(), p.n, IsFluidParticle{p.pos4},
+                                       stream));
 }
 
 DeviceList NeighbourList::near_view() const {
@@ -471,6 +505,10 @@ void NeighbourList::prepare(int n, bool compact) {
   asked_compact_ = compact;
   list_.resize(n, compact_);
   near_.resize(near_radius_ > 0 ? n : 0, compact_);
+  // Too few particles to fill the GPU: the passes wait on latency, and the index's load
+  // at each thread's start costs more than the idle lanes (the textbook case's median step
+  // 5 % longer with it, profiling/RESULTS.md).
+  fluid_.resize(asked_fluid_index_ && n >= few_particles_ ? n : 0);
 }
 
 template <class Entry>
@@ -503,6 +541,7 @@ void NeighbourList::launch(const ParticleView& p, const DeviceBuckets& g, real r
     launch_as<short>(p, g, radius, builder, stream);
   else
     launch_as<int>(p, g, radius, builder, stream);
+  fluid_.launch(p, stream);
 }
 
 ListFit NeighbourList::fit() const {

@@ -68,6 +68,10 @@ class NeighbourList {
   // The entries' interleave (DeviceList::lanes) from the next build.
   void set_lanes(int lanes) { asked_lanes_ = lanes; }
   int lanes() const { return asked_lanes_; }
+  // Whether each build also lists the fluid particles' numbers (DeviceList::fluid), from
+  // the next prepare, where the particles fill the GPU (as kRowsWhenFew's threshold).
+  void set_fluid_index(bool on) { asked_fluid_index_ = on; }
+  bool fluid_index() const { return asked_fluid_index_; }
 
   DeviceList view() const;
   // The short list (count nullptr where there is none).
@@ -115,12 +119,23 @@ class NeighbourList {
   void launch_as(const ParticleView& p, const DeviceBuckets& g, real radius, ListBuilder builder,
                  cudaStream_t stream);
 
+  // The fluid's numbers in order and their count (DeviceList::fluid), by a selection over
+  // the particles' types after each build; empty where not asked for.
+  struct FluidIndex {
+    DeviceBuffer<int> number, count;
+    DeviceBuffer<unsigned char> scratch;  // the selection's temporary storage
+    void resize(int n);
+    void launch(const ParticleView& p, cudaStream_t stream);
+  };
+
   static constexpr int kStats = ListFit::kStats;
   Entries list_{kInitialCapacity, {}, {}, {}}, near_{kInitialNearCapacity, {}, {}, {}};
   int asked_lanes_ = 1, lanes_ = 1;  // the interleave asked for, and prepared
   int pitch_ = 0;
   real near_radius_ = 0;
   bool compact_ = false, asked_compact_ = false, dummies_ = true;
+  bool asked_fluid_index_ = false;
+  FluidIndex fluid_;
   int few_particles_ = 0;  // fewer than this: kRowsWhenFew builds by rows
   DeviceBuffer<int> stats_;
   int* h_stats_ = nullptr;  // pinned

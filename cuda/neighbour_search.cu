@@ -85,7 +85,8 @@ StageGraph::Key NeighbourSearch::rebuild_key(const DeviceParticles& from, int n,
   const bool listed = cfg.engine == Engine::kList;
   // The engine and the list builder in one number: both choose the captured launches.
   const int launches =
-      kListBuilders * (int(cfg.engine) + 16 * list_.lanes()) + int(cfg.list_builder);
+      kListBuilders * (int(cfg.engine) + 16 * (list_.lanes() + 8 * int(list_.fluid_index()))) +
+      int(cfg.list_builder);
   StageGraph::Key key{from.position.get(),
                       listed ? list_.entries() : nullptr,
                       n,
@@ -111,6 +112,12 @@ void NeighbourSearch::set_collision_distance(real distance) {
 void NeighbourSearch::set_list_lanes(int lanes) {
   if (lanes == list_.lanes()) return;
   list_.set_lanes(lanes);
+  list_stale_ = true;
+}
+
+void NeighbourSearch::set_fluid_index(bool on) {
+  if (on == list_.fluid_index()) return;
+  list_.set_fluid_index(on);
   list_stale_ = true;
 }
 

@@ -70,6 +70,8 @@ class NeighbourSearch {
   void set_collision_distance(real distance);
   // The lists' interleave (DeviceList::lanes), from the next build.
   void set_list_lanes(int lanes);
+  // Whether the list's builds also index the fluid (NeighbourList::set_fluid_index).
+  void set_fluid_index(bool on);
 
   DeviceBuckets buckets(int n) const;
   // The same for a list build while the particles are at the sort's positions (right

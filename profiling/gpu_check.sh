@@ -82,7 +82,7 @@ run() { echo "+ $*"; "$@" || { echo "FAILED ($?): $*"; status=1; }; }
       host=(); [ "$tool" = racecheck ] && host=(--host-steps)
       run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/tests/mps_tests_gpu" \
         --gtest_filter='CudaTest.CrowdedBuckets*'
-      for engine in thread list tile list-staged list-fusedmin list-lanes4-fusedmin-collision-interleaved list-lanes4-fusedmin-densitycollision list-lanes4-runningmin-densitycollision; do
+      for engine in thread list tile list-staged list-fusedmin list-lanes4-fusedmin-collision-interleaved list-lanes4-fusedmin-densitycollision list-lanes4-runningmin-densitycollision list-lanes4-runningmin-densitycollision-fluidindex; do
         run compute-sanitizer --tool "$tool" --error-exitcode 9 "$BUILD/mpsflow" run \
           cases/dambreak_2d.toml --backend cuda --engine $engine --steps 20 \
           --out "$BUILD/san_$tool" --overwrite --quiet "${host[@]}"

@@ -10,8 +10,8 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 B=${B:-build-port}
 OUT=${OUT:-$B/out}
-ENGINE=${ENGINE:-list-lanes4-runningmin-densitycollision}
-BASELINE=${BASELINE:-list-lanes4-fusedmin-densitycollision}
+ENGINE=${ENGINE:-list-lanes4-runningmin-densitycollision-fluidindex}
+BASELINE=${BASELINE:-list-lanes4-runningmin-densitycollision}
 mkdir -p "$OUT"
 T0=$(date +%s)
 B=$B OUT=$OUT MPI=1 MPI_NPS=2 MPI_RUN_RANKS=" " SKIP="skins profile wavemaker" \

@@ -111,7 +111,7 @@ if ! skip tests; then
 fi
 if ! skip tts; then
 mkdir -p "$OUT/tts"
-ENGINES="${ENGINES:-list-lanes4-fusedmin-densitycollision list-lanes4-runningmin-densitycollision list}" \
+ENGINES="${ENGINES:-list-lanes4-runningmin-densitycollision list-lanes4-runningmin-densitycollision-fluidindex list}" \
   CASES="${TTS_CASES:-output}" LOGS="$OUT/tts" BUILDS="$B ${TTS_OTHERS:-}" \
   timeout "${TTS_T:-45}" profiling/time_to_solution.sh "${TTS_REPEATS:-1}" > "$OUT/tts.txt" 2>&1
 cat "$OUT/tts.txt"; el tts
@@ -166,7 +166,8 @@ if ! skip bench; then
 # at the full runs' rebuild rates (the time-to-solution logs above)
 shares=()
 for e in list-lanes4-fusedmin-densitycollision list-lanes4-runningmin-densitycollision \
-  list-lanes4-fusedmin-collision-interleaved list; do
+  list-lanes4-runningmin-densitycollision-fluidindex list-lanes4-fusedmin-collision-interleaved \
+  list; do
   log="$OUT/tts/$(basename "$B")_dambreak_output_$e.log"
   [ -f "$log" ] && shares+=(--rebuilds-from "$e=$log")
 done
@@ -175,7 +176,7 @@ timeout 120 "$B/profiling/mpsflow-bench" cases/dambreak.toml --no-cpu --steps 20
 cat "$OUT/rebuild.md"; el bench
 fi
 if ! skip sanitize; then
-for engine in ${SAN_ENGINES:-list-lanes4-fusedmin-densitycollision list-lanes4-runningmin-densitycollision list}; do
+for engine in ${SAN_ENGINES:-list-lanes4-runningmin-densitycollision list-lanes4-runningmin-densitycollision-fluidindex list}; do
   for tool in memcheck racecheck; do
     # racecheck cannot run the step loop's graphs (the process fails under it): host steps.
     host=(); [ $tool = racecheck ] && host=(--host-steps)

@@ -45,6 +45,9 @@ int gpu_list_capacity(Solver&) {
 void set_gpu_list_capacity(Solver&, int) {
   throw std::runtime_error("no CUDA backend in this build");
 }
+bool gpu_fluid_indexed(Solver&) {
+  throw std::runtime_error("no CUDA backend in this build");
+}
 RebuildTimes time_gpu_rebuild(Solver&, int) {
   throw std::runtime_error("no CUDA backend in this build");
 }

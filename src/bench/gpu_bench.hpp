@@ -32,6 +32,9 @@ long gpu_sort_count(Solver& solver);
 // next rebuild allocate `capacity` (so that its lists come out short and grow back).
 int gpu_list_capacity(Solver& solver);
 void set_gpu_list_capacity(Solver& solver, int capacity);
+// Whether the list engine's passes over the fluid walk its index (EngineEntry::fluid_index,
+// where the particles fill the GPU).
+bool gpu_fluid_indexed(Solver& solver);
 
 // The parts of a neighbour rebuild on the solver's current state, each the mean of
 // `reps` calls (after two warm-up calls) timed with CUDA events, in milliseconds. A

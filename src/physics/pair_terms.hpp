@@ -278,6 +278,7 @@ struct NumberDensityTerm {
 struct VelocityTermBase {
   ParticleView p;
   StageConstants k;
+  static constexpr bool kFluidOnly = true;  // applies() is is_fluid
   struct Self {
     Vec3 r, u;
   };
@@ -296,6 +297,7 @@ struct VelocityTermBase {
 struct PressureTermBase {
   ParticleView p;
   StageConstants k;
+  static constexpr bool kFluidOnly = true;  // applies() is is_fluid
   static constexpr bool kReadsLeastPressure = false;
   struct Self {
     Vec3 r;

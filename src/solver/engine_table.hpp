@@ -102,6 +102,14 @@ struct EngineEntry {
   // list-lanes4-runningmin-densitycollision, has it: the full dam break's mean step 0.1568 ms
   // against 0.1683 ms for list-lanes4-fusedmin-densitycollision (H200, twenty-third session).
   bool least_pressure_running = false;
+  // List engine: each build also lists the fluid particles' numbers in order, and the
+  // passes over the fluid alone (viscosity, gradient) walk those, so that no lane of
+  // theirs idles on a wall or a dummy particle (where the particles fill the GPU: fewer wait
+  // on latency, and the index's load costs them more). The sums are the same, bit for bit. The
+  // default, list-lanes4-runningmin-densitycollision-fluidindex, has it: the full dam
+  // break's mean step 0.1566-0.1568 ms against 0.1579-0.1581 ms without (H200,
+  // twenty-fourth session).
+  bool fluid_index = false;
 };
 
 // Below this many particles an engine's small_case_skin applies: about the particles an
@@ -155,11 +163,16 @@ inline constexpr EngineEntry kEngines[] = {
      "list-lanes4-fusedmin-collision-interleaved, the collision found by the density pass's walk "
      "instead of over a short list",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4},
-    {"list-lanes4-runningmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, true,
+    {"list-lanes4-runningmin-densitycollision", Backend::kCuda, Engine::kList, 128, 4, true, false,
      0.3,
      "list-lanes4-fusedmin-densitycollision, the least pressure found within the gradient's "
      "one walk",
      ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true},
+    {"list-lanes4-runningmin-densitycollision-fluidindex", Backend::kCuda, Engine::kList, 128, 4,
+     true, true, 0.3,
+     "list-lanes4-runningmin-densitycollision, the fluid's passes over an index of the fluid "
+     "particles",
+     ListBuilder::kRowsWhenFew, true, 4, false, false, true, true, 0.4, true, true},
     {"list-lanes4-fusedmin-collision-threadbuild", Backend::kCuda, Engine::kList, 128, 4, true,
      false, 0.3,
      "list-lanes4-fusedmin-collision-interleaved, its lists always built in place by a thread a "

@@ -37,5 +37,34 @@ TEST(EngineTable, RunningMinimumEnginesFindTheLeastPressureInTheirListPass) {
   EXPECT_GE(engines, 1);
 }
 
+// The fluid index is the list engine's (its builds write it, its lanes kernel reads it),
+// and the GPU default is its base engine but for the index: the GPU test that they step
+// alike to the last bit compares like with like.
+TEST(EngineTable, FluidIndexDefaultIsItsBaseButForTheIndex) {
+  for (const EngineEntry& e : kEngines)
+    if (e.fluid_index) {
+      EXPECT_EQ(e.engine, Engine::kList) << e.name;
+    }
+  const EngineEntry& f = find_engine(Backend::kCuda, "");
+  const EngineEntry& d = find_engine(Backend::kCuda, "list-lanes4-runningmin-densitycollision");
+  EXPECT_EQ(std::string(f.name), std::string(d.name) + "-fluidindex");
+  EXPECT_TRUE(f.fluid_index);
+  EXPECT_FALSE(d.fluid_index);
+  EXPECT_EQ(f.engine, d.engine);
+  EXPECT_EQ(f.default_block, d.default_block);
+  EXPECT_EQ(f.list_batch, d.list_batch);
+  EXPECT_EQ(f.list_compact, d.list_compact);
+  EXPECT_EQ(f.bucket_skin, d.bucket_skin);
+  EXPECT_EQ(f.list_builder, d.list_builder);
+  EXPECT_EQ(f.least_pressure_first, d.least_pressure_first);
+  EXPECT_EQ(f.list_lanes, d.list_lanes);
+  EXPECT_EQ(f.sorts_when_due, d.sorts_when_due);
+  EXPECT_EQ(f.collision_list, d.collision_list);
+  EXPECT_EQ(f.list_interleaved, d.list_interleaved);
+  EXPECT_EQ(f.collision_in_density, d.collision_in_density);
+  EXPECT_EQ(f.small_case_skin, d.small_case_skin);
+  EXPECT_EQ(f.least_pressure_running, d.least_pressure_running);
+}
+
 }  // namespace
 }  // namespace mps

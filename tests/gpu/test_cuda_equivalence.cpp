@@ -281,7 +281,8 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
   for (const char* engine :
        {"list", "list-tilebuild", "list-lanes4", "list-lanes4-fusedmin-collision",
         "list-lanes4-fusedmin-collision-interleaved", "list-lanes4-fusedmin-densitycollision",
-        "list-lanes4-runningmin-densitycollision", "tile"}) {
+        "list-lanes4-runningmin-densitycollision",
+        "list-lanes4-runningmin-densitycollision-fluidindex", "tile"}) {
     SCOPED_TRACE(engine);
     SolverOptions o;
     o.engine = engine;
@@ -301,6 +302,41 @@ TEST_F(CudaTest, KeptOrderEnginesBetweenSortsMatchFreshlySortedCpu) {
     EXPECT_LT(sorts, stretch / 2) << "the engine should keep its order between steps";
     EXPECT_LT(worst, kTol);
   }
+}
+
+// The fluid's passes over its index walk the same lists, lane for lane, as over every
+// particle: the engine steps as its base to the last bit, into the violent phase, over
+// many sorts (particles leaving the domain among them). The full dam break: the index
+// is used only where the particles fill the GPU.
+TEST_F(CudaTest, FluidIndexEngineStepsAsItsBaseToTheLastBit) {
+  Case c = load_case(std::string(MPS_SOURCE_DIR) + "/cases/dambreak.toml");
+  const std::string base_name = "list-lanes4-runningmin-densitycollision";
+  ASSERT_TRUE(find_engine(Backend::kCuda, base_name + "-fluidindex").fluid_index);
+  SolverOptions base, indexed;
+  base.engine = base_name;
+  indexed.engine = base_name + "-fluidindex";
+  auto a = make_solver(Backend::kCuda, c, base);
+  auto b = make_solver(Backend::kCuda, c, indexed);
+  const int steps = 8000;  // t = 0.4 s: the surge has hit the far wall
+  for (int k = 0; k < steps; ++k) {
+    a->step();
+    b->step();
+  }
+  EXPECT_TRUE(bench::gpu_fluid_indexed(*b)) << "the passes did not walk the index";
+  EXPECT_FALSE(bench::gpu_fluid_indexed(*a));
+  const ParticleSet& pa = a->host_particles();
+  const ParticleSet& pb = b->host_particles();
+  ASSERT_EQ(pa.size(), pb.size());
+  const auto equal = [](Vec3 u, Vec3 v) { return u.x == v.x && u.y == v.y && u.z == v.z; };
+  long differ = 0;
+  for (std::size_t i = 0; i < pa.size(); ++i)
+    differ += !(pa.id[i] == pb.id[i] && pa.type[i] == pb.type[i] &&
+                equal(pa.position[i], pb.position[i]) && equal(pa.velocity[i], pb.velocity[i]) &&
+                pa.pressure[i] == pb.pressure[i]);
+  EXPECT_EQ(differ, 0) << "particles that differ after " << steps << " steps";
+  EXPECT_EQ(bench::gpu_sort_count(*a), bench::gpu_sort_count(*b));
+  std::cout << "  " << steps << " steps, t = " << b->time() << " s, " << bench::gpu_sort_count(*b)
+            << " sorts: " << differ << " particles differ\n";
 }
 
 // The accuracy options on the GPU (the same terms as the CPU's): extrapolated wall and
