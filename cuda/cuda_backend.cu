@@ -58,11 +58,10 @@ namespace {
 // ranks share a GPU when there are fewer GPUs than ranks). The current device is the
 // calling thread's: each thread that uses the GPU selects it.
 void select_device_for_rank() {
-  if (cuda_device_count() == 0)
-    throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
+  const int devices = cuda_device_count();
+  if (devices == 0) throw std::runtime_error("no CUDA GPU found; run with --backend cpu");
   const char* local = std::getenv("OMPI_COMM_WORLD_LOCAL_RANK");
-  if (local == nullptr) return;
-  MPS_CUDA_CHECK(cudaSetDevice(std::atoi(local) % cuda_device_count()));
+  if (local != nullptr) MPS_CUDA_CHECK(cudaSetDevice(std::atoi(local) % devices));
 }
 
 }  // namespace

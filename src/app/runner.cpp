@@ -959,7 +959,6 @@ int run_case(const RunOptions& opt, World& w) {
   }
   const RunState rs =
       in.restart ? RunState{in.state.next_output_time, in.state.snapshot_index} : RunState{0.0, 0};
-  if (!w.root() || !in.restart) in.particles = ParticleSet();  // rank 0 keeps a restart's state
 
   RunResult r;
   r.inputs = inputs_seconds;
