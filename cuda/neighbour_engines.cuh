@@ -362,38 +362,37 @@ __global__ void tile_kernel(Term term, DeviceBuckets g) {
 }
 
 // ---- launch ----------------------------------------------------------------------------
-// The list engine's kernels alone: for the terms only its fused stages use, which need no
-// kernels of the other engines (each a module to load at its first launch).
-template <class Term>
-void launch_list_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
-                        cudaStream_t stream, const char* stage) {
-  if (cfg.engine != Engine::kList)
-    throw std::logic_error(std::string(stage) + ": a list engine's stage");
-  if (g.list.count == nullptr) throw std::logic_error(std::string(stage) + ": no neighbour list");
-  if (g.num_buckets == 0 || g.num_particles == 0) return;
-  const int block = cfg.block_size;
-  if (cfg.list_lanes == 2) {  // the batch of 4
-    launch_list<4, 2>(term, g, block, stream);
-  } else if (cfg.list_lanes == 4) {
-    launch_list<4, 4>(term, g, block, stream);
-  } else if (cfg.list_batch == 1) {
-    launch_list<1, 1>(term, g, block, stream);
-  } else if (cfg.list_batch == 8) {
-    launch_list<8, 1>(term, g, block, stream);
-  } else {
-    launch_list<4, 1>(term, g, block, stream);
-  }
-  MPS_CUDA_LAUNCHED(stage);
+// Which engines' kernels a launch instantiates. CUDA loads a translation unit's kernels
+// (its module, decompressed from the fat binary) whole, at the first launch of any of
+// them. A stage with many terms therefore keeps the kernels of the four-lane list engine,
+// which the default engines run, in a module apart from the other engines' (the stage's
+// file and other_engines.cu): a run of the default loads the small one alone.
+enum class EngineSet { kAll, kLanes4List, kOthers };
+inline bool in_engine_set(EngineSet set, const EngineConfig& cfg) {
+  const bool lanes4 = cfg.engine == Engine::kList && cfg.list_lanes == 4;
+  return set == EngineSet::kAll || (set == EngineSet::kLanes4List) == lanes4;
+}
+// Calls f with std::integral_constant<EngineSet, S>: the set whose module holds cfg's
+// kernels.
+template <class F>
+void with_engine_set(const EngineConfig& cfg, F&& f) {
+  if (in_engine_set(EngineSet::kLanes4List, cfg))
+    return f(std::integral_constant<EngineSet, EngineSet::kLanes4List>{});
+  f(std::integral_constant<EngineSet, EngineSet::kOthers>{});
+}
+inline void check_engine_set(EngineSet set, const EngineConfig& cfg, const char* stage) {
+  if (!in_engine_set(set, cfg))
+    throw std::logic_error(std::string(stage) + ": the engine's kernels are in another module");
 }
 
+// The engines that walk the buckets (all but the list).
 template <class Term>
-void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
-                   cudaStream_t stream, const char* stage) {
-  if (g.num_buckets == 0) return;
+void launch_bucket_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
+                          cudaStream_t stream, const char* stage) {
   const int block = cfg.block_size;
   // A term with a prepass runs only on the engines with a thread per particle.
   constexpr bool kAnyEngine = !has_prepass<Term>::value;
-  if (!kAnyEngine && cfg.engine != Engine::kList && cfg.engine != Engine::kThread)
+  if (!kAnyEngine && cfg.engine != Engine::kThread)
     throw std::logic_error(std::string(stage) + ": a prepass needs a particle's own threads");
   switch (cfg.engine) {
     case Engine::kOpt1:
@@ -408,7 +407,8 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
         thread_kernel<<<(g.num_particles + block - 1) / block, block, 0, stream>>>(term, g);
       break;
     case Engine::kList:
-      return launch_list_engine(term, g, cfg, stream, stage);
+      throw std::logic_error(std::string(stage) +
+                             ": the list engine's launch is launch_list_engine");
     case Engine::kWarp:
       if constexpr (kAnyEngine) {
         const int warps_per_block = block / 32;
@@ -427,4 +427,39 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
   MPS_CUDA_LAUNCHED(stage);
 }
 
+// The list engine's kernels alone: for the terms only its fused stages use, which need no
+// kernels of the other engines.
+template <EngineSet kSet = EngineSet::kAll, class Term>
+void launch_list_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
+                        cudaStream_t stream, const char* stage) {
+  if (cfg.engine != Engine::kList)
+    throw std::logic_error(std::string(stage) + ": a list engine's stage");
+  check_engine_set(kSet, cfg, stage);
+  if (g.list.count == nullptr) throw std::logic_error(std::string(stage) + ": no neighbour list");
+  if (g.num_buckets == 0 || g.num_particles == 0) return;
+  const int block = cfg.block_size;
+  if (cfg.list_lanes == 4) {
+    if constexpr (kSet != EngineSet::kOthers) launch_list<4, 4>(term, g, block, stream);
+  } else if constexpr (kSet != EngineSet::kLanes4List) {
+    if (cfg.list_lanes == 2) {  // the batch of 4
+      launch_list<4, 2>(term, g, block, stream);
+    } else if (cfg.list_batch == 1) {
+      launch_list<1, 1>(term, g, block, stream);
+    } else if (cfg.list_batch == 8) {
+      launch_list<8, 1>(term, g, block, stream);
+    } else {
+      launch_list<4, 1>(term, g, block, stream);
+    }
+  }
+  MPS_CUDA_LAUNCHED(stage);
+}
+
+template <EngineSet kSet = EngineSet::kAll, class Term>
+void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig& cfg,
+                   cudaStream_t stream, const char* stage) {
+  if (g.num_buckets == 0) return;
+  if (cfg.engine == Engine::kList) return launch_list_engine<kSet>(term, g, cfg, stream, stage);
+  check_engine_set(kSet, cfg, stage);
+  if constexpr (kSet != EngineSet::kLanes4List) launch_bucket_engine(term, g, cfg, stream, stage);
+}
 }  // namespace mps::cuda

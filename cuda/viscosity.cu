@@ -1,15 +1,12 @@
 // Proc 1 + 2: viscosity Laplacian, then predicted velocity and position.
 #include "per_particle.cuh"
 #include "physics/particle_update.hpp"
-#include "stages.hpp"
+#include "viscosity.cuh"
 
 namespace mps::cuda {
 
 void launch_viscosity(const StageArgs& a) {
-  if (a.scheme == Scheme::kPFlow)
-    launch_engine(ViscosityTerm<PFlowWeights>{a.p, a.k}, a.g, a.cfg, a.stream, "viscosity");
-  else
-    launch_engine(ViscosityTerm<TextbookWeights>{a.p, a.k}, a.g, a.cfg, a.stream, "viscosity");
+  with_engine_set(a.cfg, [&](auto set) { launch_viscosity_in<decltype(set)::value>(a); });
 }
 
 void launch_predict(const StageArgs& a, const double* d_dt) {
