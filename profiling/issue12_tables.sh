@@ -4,7 +4,8 @@
 # dambreak.toml (51 snapshots and none) and of textbook_dambreak.toml, the bench's passes
 # with their share of the search, compute-sanitizer, 10M particles over their first 2,000
 # steps and every kernel of 28 violent-phase steps, each for the default engine beside a
-# baseline engine in the same call. About 3 minutes on an H100.
+# baseline engine in the same call; the textbook case with lazy and eager kernel loading.
+# About 3 minutes on an H100.
 #   usage: [B=build-port] [OUT=dir] [ENGINE=default] [BASELINE=engine] profiling/issue12_tables.sh
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -19,6 +20,18 @@ B=$B OUT=$OUT MPI=1 MPI_NPS=2 MPI_RUN_RANKS=" " SKIP="skins profile wavemaker" \
   TTS_CASES="output no_output textbook" TTS_REPEATS=2 TTS_T=200 \
   timeout 420 bash profiling/prebuilt_check.sh > "$OUT/prebuilt.txt" 2>&1
 echo "prebuilt_check rc=$? at $(($(date +%s) - T0)) s"
+# The textbook case with its kernels loaded at their first launches (CUDA's default) and
+# at set-up: what lazy loading costs its steps (the default's kernels sit in small modules,
+# EngineSet in cuda/neighbour_engines.cuh)
+for e in $ENGINE $BASELINE; do
+  for loading in LAZY EAGER LAZY EAGER; do
+    CUDA_MODULE_LOADING=$loading timeout 30 "$B/mpsflow" run cases/textbook_dambreak.toml \
+      --backend cuda --engine "$e" --out /tmp/textbook_loading --overwrite --quiet > /dev/null 2>&1
+    echo "textbook $e $loading: $(grep -E '^(step|setup|wall) ' /tmp/textbook_loading/run.log |
+      tr '\n' ' ')"
+  done
+done
+rm -rf /tmp/textbook_loading
 # 10M particles (9,629,544), the first 2,000 steps, rebuilds included
 for e in $ENGINE $BASELINE; do
   timeout 60 "$B/mpsflow" run cases/dambreak.toml --backend cuda --engine "$e" \
