@@ -369,8 +369,8 @@ __global__ void tile_kernel(Term term, DeviceBuckets g) {
 // file and other_engines.cu): a run of the default loads the small one alone.
 enum class EngineSet { kAll, kLanes4List, kOthers };
 inline bool in_engine_set(EngineSet set, const EngineConfig& cfg) {
-  const bool lanes4 = cfg.engine == Engine::kList && cfg.list_lanes == 4;
-  return set == EngineSet::kAll || (set == EngineSet::kLanes4List) == lanes4;
+  return set == EngineSet::kAll ||
+         (set == EngineSet::kLanes4List) == in_stage_modules(cfg.engine, cfg.list_lanes);
 }
 // Calls f with std::integral_constant<EngineSet, S>: the set whose module holds cfg's
 // kernels.
@@ -462,4 +462,5 @@ void launch_engine(const Term& term, const DeviceBuckets& g, const EngineConfig&
   check_engine_set(kSet, cfg, stage);
   if constexpr (kSet != EngineSet::kLanes4List) launch_bucket_engine(term, g, cfg, stream, stage);
 }
+
 }  // namespace mps::cuda

@@ -112,6 +112,13 @@ struct EngineEntry {
   bool fluid_index = false;
 };
 
+// Whether an engine's kernels of the viscosity, density and gradient stages sit in those
+// stages' own modules, which CUDA loads whole at their first launch (the four-lane list
+// engine's, the default's), or in cuda/other_engines.cu's (cuda::EngineSet).
+inline bool in_stage_modules(Engine engine, int list_lanes) {
+  return engine == Engine::kList && list_lanes == 4;
+}
+
 // Below this many particles an engine's small_case_skin applies: about the particles an
 // H100's resident threads hold at the list builders' own switch (0.4 of them: 108k).
 inline constexpr long kSmallCaseParticles = 100000;

@@ -40,6 +40,18 @@ TEST(EngineTable, RunningMinimumEnginesFindTheLeastPressureInTheirListPass) {
 // The fluid index is the list engine's (its builds write it, its lanes kernel reads it),
 // and the GPU default is its base engine but for the index: the GPU test that they step
 // alike to the last bit compares like with like.
+// A default run loads the small modules alone: CUDA loads a module whole at its first
+// launch, and the other engines' kernels of the same stages take 23 MB of it
+// (profiling/RESULTS.md, twenty-fifth session).
+TEST(EngineTable, GpuDefaultsKernelsAreInTheStagesOwnModules) {
+  const EngineEntry& d = find_engine(Backend::kCuda, "");
+  EXPECT_TRUE(in_stage_modules(d.engine, d.list_lanes)) << d.name;
+  int others = 0;
+  for (const EngineEntry& e : kEngines)
+    if (e.backend == Backend::kCuda && !in_stage_modules(e.engine, e.list_lanes)) ++others;
+  EXPECT_GT(others, 0);  // the bucket engines, among them the paper's
+}
+
 TEST(EngineTable, FluidIndexDefaultIsItsBaseButForTheIndex) {
   for (const EngineEntry& e : kEngines)
     if (e.fluid_index) {
